@@ -1,0 +1,121 @@
+"""The forcefree law with independent compensation, eq. (7), (9), (3), (10)-(11).
+
+It sees what an industrial controller sees: q, dq, the torque monitor, the servo gains, its
+own past commands, and the friction and gravity estimates. It never reads a mass or an
+inertia: gravity comes from the kinematic regressor C(q) and the coefficients a, b.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import numpy.typing as npt
+
+from ffn._validate import scalar
+from ffn.errors import ConfigurationError, ParameterError
+from ffn.models.friction import FrictionModel
+from ffn.models.gravity import GravityModel, GravityTransient
+from ffn.models.servo import ServoGains
+
+__all__ = ["LAWS", "ForceFreeController"]
+
+#: The laws this controller implements, with one line each.
+LAWS: dict[str, str] = {
+    "paper": "eq. (7) with the external torque of eq. (9), literally as in the paper",
+    "paper-eq8": (
+        "eq. (7) with the exact external torque of eq. (8) from the simulator "
+        "(an oracle: not realisable on a real arm, for checking the law's algebra)"
+    ),
+}
+
+
+class ForceFreeController:
+    """Forcefree control with independent compensation (section 2.3 of the paper).
+
+    Args:
+        servo: the servo's gains Kp, Kv, Ktau and its monitor unit.
+        friction: the friction estimate of eq. (3) [SI].
+        gravity: the gravity estimate of eq. (10), with the T of eq. (11) [SI].
+        cf: inertia coefficient of eq. (6), > 0.
+        cd: friction coefficient of eq. (6), >= 0.
+        cg: gravity coefficient of eq. (6), >= 0.
+        period_s: controller period [s].
+        law: a name from :data:`LAWS`.
+        external_torque: for ``law="paper-eq8"`` only, a callable returning the exact
+            external joint torque [N·m] now (the simulator's eq. (8)).
+    """
+
+    def __init__(
+        self,
+        servo: ServoGains,
+        friction: FrictionModel,
+        gravity: GravityModel,
+        *,
+        cf: float,
+        cd: float,
+        cg: float,
+        period_s: float = 1e-3,
+        law: str = "paper",
+        external_torque: Callable[[], np.ndarray] | None = None,
+    ) -> None:
+        self.cf = scalar("cf", cf, positive=True)
+        self.cd = scalar("cd", cd, nonnegative=True)
+        self.cg = scalar("cg", cg, nonnegative=True)
+        self.period_s = scalar("period_s", period_s, positive=True)
+        if law not in LAWS:
+            raise ParameterError(f"unknown law {law!r}; known: {', '.join(sorted(LAWS))}")
+        n = servo.n
+        for what, m in (("friction", friction.n), ("gravity", gravity.regressor.nq)):
+            if m != n:
+                raise ParameterError(f"{what} estimate has {m} joints, the servo has {n}")
+        if law == "paper-eq8" and external_torque is None:
+            raise ConfigurationError("law 'paper-eq8' needs external_torque (a simulator oracle)")
+        self.law = law
+        self.n = n
+        self.servo = servo
+        self.friction = friction
+        self.gravity = gravity
+        self._external_torque = external_torque
+        tc = gravity.time_constants
+        self._transient = None if tc is None else GravityTransient(tc, self.period_s, n)
+        # eq. (7) as qd = q + inv_kp * (dq + inv_kvkt * u)
+        self._inv_kp = 1.0 / servo.kp
+        self._inv_kvkt = 1.0 / (servo.kv * servo.ktau)
+        self._scale = servo.monitor_scale
+        self.last_command: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the state (the gravity transient restarts settled at the next posture)."""
+        if self._transient is not None:
+            self._transient.reset()
+        self.last_command = None
+
+    def step(self, q: npt.ArrayLike, dq: npt.ArrayLike, tau_monitor: npt.ArrayLike) -> np.ndarray:
+        """One controller period: the position reference qd [rad] from the measurements.
+
+        Args:
+            q: joint positions [rad].
+            dq: joint velocities [rad/s].
+            tau_monitor: the servo's torque monitor [monitor unit].
+        """
+        q = self._check("q", q)
+        dq = self._check("dq", dq)
+        tau_s = self._scale * self._check("tau_monitor", tau_monitor)
+        tau_d = self.friction.torque(dq)  # eq. (3)
+        g = self.gravity.torque(q)  # eq. (10)
+        tau_g = g if self._transient is None else self._transient.update(g)  # eq. (11)
+        if self._external_torque is None:
+            tau_f = -(tau_s - tau_d - tau_g)  # eq. (9)
+        else:
+            tau_f = self._external_torque()  # eq. (8), exact
+        u = tau_f / self.cf - self.cd * tau_d - self.cg * tau_g
+        qd = q + self._inv_kp * (dq + self._inv_kvkt * u)  # eq. (7)
+        self.last_command = qd
+        return qd
+
+    def _check(self, name: str, value: npt.ArrayLike) -> np.ndarray:
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (self.n,):
+            raise ParameterError(f"{name} must have length {self.n}, got shape {arr.shape}")
+        return arr

@@ -1,0 +1,86 @@
+"""External forces on the arm: a push shaped like a person's hand."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ffn._validate import frozen, scalar
+from ffn.errors import ParameterError
+
+__all__ = ["Push"]
+
+
+@dataclass(frozen=True, eq=False)
+class Push:
+    """A push of ``peak_n`` newtons along ``direction``: smooth rise, hold, smooth release.
+
+    Rise and release are half cosines, so the force and its rate are continuous at the
+    corners, as a hand's are.
+
+    Attributes:
+        peak_n: peak force magnitude [N].
+        direction: unit vector in the world frame.
+        start_s: when the rise starts [s].
+        rise_s: rise time [s].
+        hold_s: time at the peak [s].
+        release_s: release time [s].
+        frame: the frame where it acts (None: the robot's tip).
+    """
+
+    peak_n: float
+    direction: np.ndarray
+    start_s: float
+    rise_s: float
+    hold_s: float
+    release_s: float
+    frame: str | None = None
+
+    @classmethod
+    def create(
+        cls,
+        peak_n: float,
+        direction: npt.ArrayLike,
+        start_s: float,
+        rise_s: float,
+        hold_s: float,
+        release_s: float,
+        frame: str | None = None,
+    ) -> Push:
+        """Validated constructor; ``direction`` is normalised."""
+        d = np.asarray(direction, dtype=float)
+        if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
+            raise ParameterError(f"direction must be a non-zero 3-vector, got {d.tolist()}")
+        return cls(
+            scalar("peak_n", peak_n, nonnegative=True),
+            frozen(d / np.linalg.norm(d)),
+            scalar("start_s", start_s, nonnegative=True),
+            scalar("rise_s", rise_s, positive=True),
+            scalar("hold_s", hold_s, nonnegative=True),
+            scalar("release_s", release_s, positive=True),
+            frame,
+        )
+
+    @property
+    def end_s(self) -> float:
+        """When the force is back to zero [s]."""
+        return self.start_s + self.rise_s + self.hold_s + self.release_s
+
+    def magnitude(self, t: float) -> float:
+        """Force magnitude at time ``t`` [N]."""
+        s = t - self.start_s
+        if s <= 0 or t >= self.end_s:
+            return 0.0
+        if s < self.rise_s:
+            return self.peak_n * 0.5 * (1.0 - np.cos(np.pi * s / self.rise_s))
+        s -= self.rise_s
+        if s < self.hold_s:
+            return self.peak_n
+        s -= self.hold_s
+        return self.peak_n * 0.5 * (1.0 + np.cos(np.pi * s / self.release_s))
+
+    def __call__(self, t: float) -> np.ndarray:
+        """Force vector at time ``t`` [N], world frame."""
+        return self.magnitude(t) * self.direction

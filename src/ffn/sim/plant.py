@@ -1,0 +1,74 @@
+"""The simulated arm of eq. (1): rigid-body dynamics with armature, friction, offset, force.
+
+H(q) qdd + D dq + mu sgn(dq) + h(q, dq) + g(q) + b = tau_s + tau_f
+
+Pinocchio's ABA gives qdd (its model carries the reflected rotor inertia as ``armature``,
+so H includes it). sgn is smoothed as tanh(dq / band) (ffn.models.friction). The external
+force acts at a frame and enters as J(q)^T f with that frame's world-aligned Jacobian.
+
+Integration: semi-implicit (symplectic) Euler at the servo period, dq += qdd dt, then
+q += dq dt, with every torque held over the step as a sampled servo holds it. First order,
+energy-stable for the oscillatory servo loop; tests check it against an adaptive
+Runge-Kutta solution.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ffn.models.friction import FrictionModel
+from ffn.robot import Robot
+
+__all__ = ["Plant"]
+
+
+class Plant:
+    """State and dynamics of the simulated arm (the truth side: it may read inertias).
+
+    Args:
+        robot: the arm; its model, true friction and offset are used.
+        friction: override of the robot's true friction.
+        offset: override of the robot's true offset b [N·m].
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        friction: FrictionModel | None = None,
+        offset: np.ndarray | None = None,
+    ) -> None:
+        self.robot = robot
+        self.model = robot.model
+        self.data = self.model.createData()
+        self.friction = robot.friction if friction is None else friction
+        self.offset = np.array(robot.offset if offset is None else offset, dtype=float)
+        self.q = np.array(robot.home, dtype=float)
+        self.v = np.zeros(robot.nq)
+        self.acceleration = np.zeros(robot.nq)
+
+    def reset(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
+        """Put the arm at posture ``q`` [rad] with velocity ``v`` [rad/s] (default rest)."""
+        self.q = np.array(q, dtype=float)
+        self.v = np.zeros(self.robot.nq) if v is None else np.array(v, dtype=float)
+        self.acceleration = np.zeros(self.robot.nq)
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """True gravity load g(q) + b [N·m]."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q) + self.offset
+
+    def external_torque(self, force_world: np.ndarray, frame_id: int) -> np.ndarray:
+        """J(q)^T f for a force ``force_world`` [N] at the origin of frame ``frame_id``."""
+        jac = pin.computeFrameJacobian(
+            self.model, self.data, self.q, frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        return jac[:3].T @ force_world
+
+    def step(self, tau_motor: np.ndarray, tau_external: np.ndarray | None, dt: float) -> None:
+        """Advance by ``dt`` [s] under the motor torque and the external joint torque [N·m]."""
+        tau = tau_motor - self.friction.torque(self.v) - self.offset
+        if tau_external is not None:
+            tau = tau + tau_external
+        self.acceleration = pin.aba(self.model, self.data, self.q, self.v, tau)
+        self.v = self.v + dt * self.acceleration
+        self.q = self.q + dt * self.v

@@ -1,0 +1,83 @@
+"""The industrial servo of Fig. 1 and the paper's idealised servo of eq. (2)-(5).
+
+P-PI cascade (the real one), per joint, at its own period:
+
+    e_v = Kp (qd - q) - dq
+    tau_s = Ktau Kv (e_v + z),   z <- z + e_v dt / Ti
+
+The integral state z is what compensates gravity, friction and any steady external torque,
+slowly: the closed loop's slowest time constant is the T of eq. (11).
+
+Idealised servo (eq. (2)): tau_s = Ktau Kv (Kp (qd - q) - dq) + tau_d + tau_g - tau_f with
+the true friction, gravity and external torque, so that eq. (5) holds exactly. Its P part is
+computed when a reference arrives and held over the controller period (a servo period equal
+to the controller's), so that the paper's algebra can be checked without the extra
+inertia a faster inner loop adds (docs/servo.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ffn.models.servo import ServoGains
+from ffn.sim.plant import Plant
+
+__all__ = ["SERVOS", "IdealServo", "PPIServo"]
+
+SERVOS: dict[str, str] = {
+    "ppi": "the industrial P-PI cascade of Fig. 1 at its own period (default 0.25 ms)",
+    "ideal": "the idealised servo of eq. (2)-(5): friction, gravity, external torque cancelled",
+}
+
+
+class PPIServo:
+    """P position loop around a PI velocity loop, torque constant Ktau (Fig. 1)."""
+
+    def __init__(self, gains: ServoGains, period_s: float) -> None:
+        self.gains = gains
+        self.period_s = period_s
+        self._k = gains.ktau * gains.kv
+        self._dt_ti = period_s / gains.ti
+        self.z = np.zeros(gains.n)
+
+    def settle(self, tau_hold: np.ndarray) -> None:
+        """Set the integral state as after a long rest holding ``tau_hold`` [N·m]."""
+        self.z = np.array(tau_hold, dtype=float) / self._k
+
+    def torque(
+        self, qd: np.ndarray, q: np.ndarray, dq: np.ndarray, tau_external: np.ndarray | None
+    ) -> np.ndarray:
+        """Torque [N·m] for this servo period; advances the integral state."""
+        g = self.gains
+        e_v = g.kp * (qd - q) - dq
+        tau = self._k * (e_v + self.z)
+        self.z = self.z + self._dt_ti * e_v
+        return tau
+
+
+class IdealServo:
+    """The servo of eq. (2) with the ideal compensations of eq. (3)-(4) (simulation only)."""
+
+    def __init__(self, gains: ServoGains, plant: Plant) -> None:
+        self.gains = gains
+        self.plant = plant
+        self._k = gains.ktau * gains.kv
+        self._p_part = np.zeros(gains.n)
+
+    def settle(self, tau_hold: np.ndarray) -> None:
+        """Nothing to settle: compensation is perfect from the start."""
+        self._p_part = np.zeros(self.gains.n)
+
+    def new_reference(self, qd: np.ndarray, q: np.ndarray, dq: np.ndarray) -> None:
+        """Compute the P part Ktau Kv (Kp (qd - q) - dq) once, held until the next reference."""
+        g = self.gains
+        self._p_part = self._k * (g.kp * (qd - q) - dq)
+
+    def torque(
+        self, qd: np.ndarray, q: np.ndarray, dq: np.ndarray, tau_external: np.ndarray | None
+    ) -> np.ndarray:
+        """Eq. (2): held P part plus perfect friction, gravity and external compensation."""
+        tau = self._p_part + self.plant.friction.torque(dq) + self.plant.gravity(q)
+        if tau_external is not None:
+            tau = tau - tau_external
+        return tau

@@ -1,0 +1,43 @@
+"""What the simulated arm really is, turned into controller estimates (simulation only).
+
+Until identification runs on the simulated arm (section 2.4), these are the estimates a
+perfect identification would return: the true friction, the true base gravity parameters
+(from the URDF's inertias, which only the simulation side may read), the true offset and
+the servo's true slow time constants.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ffn.models.friction import FrictionModel
+from ffn.models.gravity import GravityModel, GravityRegressor
+from ffn.robot import Robot
+
+__all__ = ["Estimates", "dynamic_parameters", "true_estimates"]
+
+
+@dataclass(frozen=True, eq=False)
+class Estimates:
+    """The friction and gravity estimates a controller runs on."""
+
+    friction: FrictionModel
+    gravity: GravityModel
+
+
+def dynamic_parameters(robot: Robot) -> np.ndarray:
+    """Pinocchio's inertial parameter vector of every body (10 per joint), the truth."""
+    model = robot.model
+    return np.concatenate(
+        [np.asarray(model.inertias[j].toDynamicParameters()) for j in range(1, model.njoints)]
+    )
+
+
+def true_estimates(robot: Robot, regressor: GravityRegressor | None = None) -> Estimates:
+    """Exact estimates: true friction, true base gravity parameters, offset and T."""
+    reg = GravityRegressor.from_model(robot.model) if regressor is None else regressor
+    a = reg.base_parameters(dynamic_parameters(robot))
+    gravity = GravityModel.create(reg, a, robot.offset, robot.gravity_time_constants)
+    return Estimates(robot.friction, gravity)
