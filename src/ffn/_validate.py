@@ -29,7 +29,9 @@ def vector(
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as err:
-        raise ParameterError(f"{name} must be a number or a vector of numbers, got {value!r}") from err
+        raise ParameterError(
+            f"{name} must be a number or a vector of numbers, got {value!r}"
+        ) from err
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     if arr.shape != (size,):
@@ -45,9 +47,7 @@ def vector(
     return frozen(arr)
 
 
-def scalar(
-    name: str, value: float, *, positive: bool = False, nonnegative: bool = False
-) -> float:
+def scalar(name: str, value: float, *, positive: bool = False, nonnegative: bool = False) -> float:
     """Return ``value`` as a finite float, or raise ParameterError."""
     try:
         x = float(value)

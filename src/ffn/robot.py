@@ -49,6 +49,8 @@ class Robot:
         sources: where each number comes from, by key.
         visual_model: Pinocchio visual geometry, when the URDF has one.
         urdf_path: the URDF file the model was built from.
+        demo_push_n: peak of the demo's tip push [N] (section 3.3 uses about 100 N).
+
     """
 
     name: str
@@ -63,6 +65,7 @@ class Robot:
     sources: dict[str, str] = field(default_factory=dict)
     visual_model: pin.GeometryModel | None = None
     urdf_path: Path | None = None
+    demo_push_n: float = 100.0
 
     @property
     def nq(self) -> int:
@@ -130,6 +133,7 @@ def load_robot(spec: str | os.PathLike[str]) -> Robot:
 
     Raises:
         RobotNotFoundError: the spec matches none of the three, with the known names.
+
     """
     text = os.fspath(spec)
     entry = registry_path() / text / "robot.toml"
@@ -171,7 +175,9 @@ def _build_from_urdf(path: Path) -> tuple[pin.Model, pin.GeometryModel | None]:
         raise ConfigurationError(f"cannot read URDF {path}: {err}") from err
     visual: pin.GeometryModel | None
     try:
-        visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=[str(path.parent)])
+        visual = pin.buildGeomFromUrdf(
+            model, str(path), pin.GeometryType.VISUAL, package_dirs=[str(path.parent)]
+        )
     except (RuntimeError, ValueError):
         visual = None
     return model, visual
@@ -233,8 +239,12 @@ def _generic(
     time_constants = np.full(n, GENERIC_TIME_CONSTANT_S)
     kp, kv = np.full(n, GENERIC_KP), np.full(n, GENERIC_KV)
     servo = ServoGains.create(
-        kp, kv, _nominal_inertia(model, home),
-        integral_time_for_time_constant(kp, kv, time_constants), np.ones(n), n,
+        kp,
+        kv,
+        _nominal_inertia(model, home),
+        integral_time_for_time_constant(kp, kv, time_constants),
+        np.ones(n),
+        n,
     )
     return Robot(
         name=name,
@@ -246,8 +256,10 @@ def _generic(
         offset=frozen(np.zeros(n)),
         gravity_time_constants=frozen(time_constants),
         description=f"{name} with generic defaults (not in the registry)",
-        sources={"all": "generic defaults: MK3S gains (section 3.1), Ktau = diag H(home), "
-                 "no friction, T = 0.5 s (chosen)"},
+        sources={
+            "all": "generic defaults: MK3S gains (section 3.1), Ktau = diag H(home), "
+            "no friction, T = 0.5 s (chosen)"
+        },
         visual_model=visual,
         urdf_path=urdf,
     )
@@ -333,4 +345,5 @@ def _load_registry(path: Path) -> Robot:
         sources={str(k): str(v) for k, v in doc.get("sources", {}).items()},
         visual_model=visual,
         urdf_path=urdf_path,
+        demo_push_n=float(doc.get("demo", {}).get("push_peak_n", 100.0)),
     )

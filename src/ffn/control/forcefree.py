@@ -44,6 +44,7 @@ class ForceFreeController:
         law: a name from :data:`LAWS`.
         external_torque: for ``law="paper-eq8"`` only, a callable returning the exact
             external joint torque [N·m] now (the simulator's eq. (8)).
+
     """
 
     def __init__(
@@ -82,7 +83,12 @@ class ForceFreeController:
         # eq. (7) as qd = q + inv_kp * (dq + inv_kvkt * u)
         self._inv_kp = 1.0 / servo.kp
         self._inv_kvkt = 1.0 / (servo.kv * servo.ktau)
-        self._scale = servo.monitor_scale
+        # qd = q + dq / Kp + k_monitor tau_monitor + k_friction tau_d + k_gravity tau_g
+        gain = self._inv_kp * self._inv_kvkt
+        self._k_monitor = -gain * servo.monitor_scale / self.cf
+        self._k_friction = gain * (1.0 / self.cf - self.cd)
+        self._k_gravity = gain * (1.0 / self.cf - self.cg)
+        self._shape = (n,)
         self.last_command: np.ndarray | None = None
 
     def reset(self) -> None:
@@ -98,23 +104,32 @@ class ForceFreeController:
             q: joint positions [rad].
             dq: joint velocities [rad/s].
             tau_monitor: the servo's torque monitor [monitor unit].
+
         """
         q = self._check("q", q)
         dq = self._check("dq", dq)
-        tau_s = self._scale * self._check("tau_monitor", tau_monitor)
+        tau_monitor = self._check("tau_monitor", tau_monitor)
         tau_d = self.friction.torque(dq)  # eq. (3)
         g = self.gravity.torque(q)  # eq. (10)
         tau_g = g if self._transient is None else self._transient.update(g)  # eq. (11)
         if self._external_torque is None:
-            tau_f = -(tau_s - tau_d - tau_g)  # eq. (9)
+            # eq. (9) put into (7): u = (1/cf) tau_f - cd tau_d - cg tau_g with
+            # tau_f = -(tau_s - tau_d - tau_g) and tau_s = scale x monitor, folded into
+            # per-joint gains computed once (the same arithmetic, fewer array operations).
+            qd = q + self._inv_kp * dq
+            qd += self._k_monitor * tau_monitor
+            qd += self._k_friction * tau_d
+            qd += self._k_gravity * tau_g
         else:
             tau_f = self._external_torque()  # eq. (8), exact
-        u = tau_f / self.cf - self.cd * tau_d - self.cg * tau_g
-        qd = q + self._inv_kp * (dq + self._inv_kvkt * u)  # eq. (7)
+            u = tau_f / self.cf - self.cd * tau_d - self.cg * tau_g
+            qd = q + self._inv_kp * (dq + self._inv_kvkt * u)  # eq. (7)
         self.last_command = qd
         return qd
 
     def _check(self, name: str, value: npt.ArrayLike) -> np.ndarray:
+        if type(value) is np.ndarray and value.shape == self._shape and value.dtype == float:
+            return value  # the fast path of every closed-loop step
         arr = np.asarray(value, dtype=float)
         if arr.shape != (self.n,):
             raise ParameterError(f"{name} must have length {self.n}, got shape {arr.shape}")

@@ -33,6 +33,7 @@ class FrictionModel:
         viscous: D per joint [N·m·s/rad].
         coulomb: mu per joint [N·m].
         sign_band: width of the smooth sign [rad/s]; 0 gives the paper's exact sgn.
+
     """
 
     viscous: np.ndarray
@@ -64,9 +65,17 @@ class FrictionModel:
         """Number of joints."""
         return int(self.viscous.shape[0])
 
+    def __post_init__(self) -> None:
+        inv_band = 0.0 if self.sign_band == 0.0 else 1.0 / self.sign_band
+        object.__setattr__(self, "_inv_band", inv_band)
+
     def torque(self, dq: np.ndarray) -> np.ndarray:
         """Friction torque D dq + mu sgn(dq) [N·m] at joint velocity ``dq`` [rad/s] (eq. (3))."""
-        return self.viscous * dq + self.coulomb * smooth_sign(dq, self.sign_band)
+        inv_band: float = self._inv_band  # type: ignore[attr-defined]
+        sgn = np.tanh(dq * inv_band) if inv_band else np.sign(dq)
+        sgn *= self.coulomb
+        sgn += self.viscous * dq
+        return sgn
 
     def scaled(self, factor: npt.ArrayLike) -> FrictionModel:
         """The same model with D and mu multiplied per joint (a unit change)."""

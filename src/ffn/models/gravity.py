@@ -40,6 +40,7 @@ class GravityRegressor:
         columns: indices of the independent columns of Pinocchio's full regressor.
         combination: maps full-regressor parameters to base parameters, a = combination @ pi.
         names: a readable name for each base parameter.
+
     """
 
     model: pin.Model
@@ -47,6 +48,7 @@ class GravityRegressor:
     combination: np.ndarray
     names: tuple[str, ...]
     _data: pin.Data = field(repr=False)
+    _zero: np.ndarray = field(repr=False)
 
     @classmethod
     def from_model(cls, model: pin.Model, seed: int = 0) -> GravityRegressor:
@@ -93,6 +95,7 @@ class GravityRegressor:
             frozen(combination),
             names,
             data,
+            frozen(np.zeros(nv)),
         )
 
     @property
@@ -107,7 +110,7 @@ class GravityRegressor:
 
     def full(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio's full regressor Y(q) at zero velocity and acceleration (a view)."""
-        zero = np.zeros(self.model.nv)
+        zero = self._zero
         return pin.computeJointTorqueRegressor(self.model, self._data, q, zero, zero)
 
     def __call__(self, q: npt.ArrayLike) -> np.ndarray:
@@ -136,6 +139,7 @@ class GravityModel:
         b: constant offset per joint [N·m].
         time_constants: T of the servo's transient, eq. (11), per joint [s]; None when the
             estimate has none (then tau_g = g(q)).
+
     """
 
     regressor: GravityRegressor
@@ -164,7 +168,9 @@ class GravityModel:
 
     def torque(self, q: np.ndarray) -> np.ndarray:
         """Estimated gravity torque C(q) a + b [N·m] (eq. (10))."""
-        return self.regressor.full(q) @ self._pi + self.b
+        tau = self.regressor.full(q) @ self._pi
+        tau += self.b
+        return tau
 
 
 class GravityTransient:
@@ -192,7 +198,9 @@ class GravityTransient:
         if self._state is None:
             self._state = np.array(g, dtype=float)
         else:
-            self._state += self._alpha * (g - self._state)
+            step = g - self._state
+            step *= self._alpha
+            self._state += step
         return self._state
 
 

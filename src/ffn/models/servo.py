@@ -28,6 +28,7 @@ class ServoGains:
         ktau: torque constant Ktau, the servo's nominal inertia [kg·m^2 = N·m·s^2/rad].
         ti: integral time of the velocity loop Ti [s].
         monitor_scale: joint torque per torque-monitor unit [N·m/unit].
+
     """
 
     kp: np.ndarray
@@ -97,9 +98,15 @@ def integral_time_for_time_constant(
             f"Kp, Kv and T must be > 0, got Kp={kp_.tolist()}, Kv={kv_.tolist()}, T={tc.tolist()}"
         )
     s = -1.0 / tc
-    inv_ti = -(s**3 + kv_ * s**2 + kv_ * kp_ * s) / (kv_ * (s + kp_))
-    if np.any(inv_ti <= 0) or np.any(s + kp_ <= 0):
+    if np.any(s + kp_ <= 0):
         raise ParameterError(
             f"no integral time gives T={tc.tolist()} s with Kp={kp_.tolist()}: T must exceed 1/Kp"
         )
-    return np.asarray(1.0 / inv_ti)
+    inv_ti = -(s**3 + kv_ * s**2 + kv_ * kp_ * s) / (kv_ * (s + kp_))
+    ti = 1.0 / inv_ti
+    if np.any(inv_ti <= 0) or not np.allclose(slow_time_constant(kp_, kv_, ti), tc, rtol=1e-6):
+        raise ParameterError(
+            f"T={tc.tolist()} s is not the slowest mode for any integral time with "
+            f"Kp={kp_.tolist()}, Kv={kv_.tolist()}: choose T well above 1/Kp"
+        )
+    return np.asarray(ti)

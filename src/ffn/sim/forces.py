@@ -28,6 +28,7 @@ class Push:
         hold_s: time at the peak [s].
         release_s: release time [s].
         frame: the frame where it acts (None: the robot's tip).
+
     """
 
     peak_n: float

@@ -56,6 +56,7 @@ class Trajectory:
             range, or following error above the trip).
         trip_time_s: when it tripped [s], or None.
         trip_reason: why it tripped, or "".
+
     """
 
     t: np.ndarray
@@ -82,6 +83,7 @@ class SimulatedArm:
         monitor_noise: standard deviation of the monitor noise [monitor unit].
         monitor_filter_s: first-order filter time constant on the monitor [s].
         seed: noise seed.
+
     """
 
     def __init__(
@@ -118,8 +120,10 @@ class SimulatedArm:
             robot.servo.monitor_scale, monitor_noise, monitor_filter_s, tc, seed
         )
         self.force = force
-        self._frame_id = robot.tip_frame_id if force is None or force.frame is None else (
-            robot.frame_id(force.frame)
+        self._frame_id = (
+            robot.tip_frame_id
+            if force is None or force.frame is None
+            else (robot.frame_id(force.frame))
         )
         self.time_s = 0.0
         self._qd = np.array(robot.home, dtype=float)
@@ -294,8 +298,10 @@ def run_ideal(
     """Integrate eq. (6) from rest at home under the same force, sampled like a run."""
     arm = IdealArm(robot, cf, cd, cg)
     arm.reset(robot.home)
-    frame_id = robot.tip_frame_id if force is None or force.frame is None else (
-        robot.frame_id(force.frame)
+    frame_id = (
+        robot.tip_frame_id
+        if force is None or force.frame is None
+        else (robot.frame_id(force.frame))
     )
     substeps = round(controller_period_s / servo_period_s)
     n_steps = round(duration_s / controller_period_s) + 1

@@ -18,6 +18,7 @@ class TorqueMonitor:
         filter_time_constant_s: first-order low-pass on the reading [s]; 0 is none.
         period_s: sampling period of the reading (the controller's) [s].
         seed: seed of the noise generator.
+
     """
 
     def __init__(

@@ -30,6 +30,7 @@ class Plant:
         robot: the arm; its model, true friction and offset are used.
         friction: override of the robot's true friction.
         offset: override of the robot's true offset b [N·m].
+
     """
 
     def __init__(
@@ -66,9 +67,11 @@ class Plant:
 
     def step(self, tau_motor: np.ndarray, tau_external: np.ndarray | None, dt: float) -> None:
         """Advance by ``dt`` [s] under the motor torque and the external joint torque [N·m]."""
-        tau = tau_motor - self.friction.torque(self.v) - self.offset
+        tau = tau_motor - self.friction.torque(self.v)
+        tau -= self.offset
         if tau_external is not None:
-            tau = tau + tau_external
-        self.acceleration = pin.aba(self.model, self.data, self.q, self.v, tau)
-        self.v = self.v + dt * self.acceleration
+            tau += tau_external
+        acc = pin.aba(self.model, self.data, self.q, self.v, tau)
+        self.acceleration = acc
+        self.v = self.v + dt * acc
         self.q = self.q + dt * self.v

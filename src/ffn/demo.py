@@ -1,0 +1,175 @@
+"""The paper's section 3.3 experiment: a push at the tip, three coefficient sets.
+
+Each case runs the law on the simulated arm and integrates the ideal eq. (6) under the same
+force; the fidelity of the realised motion is measured against that ideal.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from ffn.metrics import max_tip_error_mm, nrmse, peak_tip_displacement_mm
+from ffn.robot import Robot
+from ffn.sim.forces import Push
+from ffn.sim.loop import (
+    DEFAULT_CONTROLLER_PERIOD_S,
+    DEFAULT_SERVO_PERIOD_S,
+    Trajectory,
+    run_forcefree,
+    run_ideal,
+)
+from ffn.sim.truth import Estimates
+
+__all__ = [
+    "PAPER_CASES",
+    "CaseResult",
+    "DemoResult",
+    "demo_push",
+    "run_demo",
+]
+
+#: (cf, cd, cg) of the paper's Fig. 6 (section 3.3).
+PAPER_CASES: tuple[tuple[float, float, float], ...] = (
+    (0.5, 0.0, 0.0),
+    (1.0, 0.0, 0.0),
+    (1.0, 0.5, 0.0),
+)
+
+#: Demo timing [s]. Chosen: the push starts after 50 ms at rest, rises in 20 ms, holds
+#: 10 ms and releases in 20 ms, like a brisk shove of a hand (an impulse of 3 N s at
+#: 100 N); with no friction or gravity (cd = cg = 0) the arm then coasts, and 0.6 s keeps
+#: the ideal motion at cf = 0.5 inside the joint range (docs/demo.md explains the choice).
+PUSH_START_S = 0.05
+PUSH_RISE_S = 0.02
+PUSH_HOLD_S = 0.01
+PUSH_RELEASE_S = 0.02
+DEMO_DURATION_S = 0.6
+
+
+def demo_push(robot: Robot) -> Push:
+    """The demo's push: the robot's demo peak force at its tip, along -x (section 3.3)."""
+    return Push.create(
+        robot.demo_push_n, (-1.0, 0.0, 0.0), PUSH_START_S, PUSH_RISE_S, PUSH_HOLD_S, PUSH_RELEASE_S
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class CaseResult:
+    """One coefficient set: the realised and ideal motions and their fidelity."""
+
+    cf: float
+    cd: float
+    cg: float
+    realised: Trajectory
+    ideal: Trajectory
+    nrmse: float
+    max_tip_error_mm: float
+    peak_tip_displacement_mm: float
+    ideal_peak_tip_displacement_mm: float
+
+    @property
+    def stable(self) -> bool:
+        """False if the run tripped."""
+        return self.realised.stable
+
+    def as_dict(self) -> dict[str, object]:
+        """The JSON record of this case."""
+        return {
+            "cf": self.cf,
+            "cd": self.cd,
+            "cg": self.cg,
+            "nrmse": _finite(self.nrmse),
+            "max_tip_error_mm": _finite(self.max_tip_error_mm),
+            "peak_tip_displacement_mm": _finite(self.peak_tip_displacement_mm),
+            "ideal_peak_tip_displacement_mm": _finite(self.ideal_peak_tip_displacement_mm),
+            "stable": self.stable,
+            "trip_time_s": self.realised.trip_time_s,
+            "trip_reason": self.realised.trip_reason,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class DemoResult:
+    """All cases of one demo run."""
+
+    robot: str
+    servo: str
+    law: str
+    estimates: str
+    push: Push
+    cases: list[CaseResult]
+
+    def as_dict(self) -> dict[str, object]:
+        """The JSON document of the demo."""
+        return {
+            "robot": self.robot,
+            "servo": self.servo,
+            "law": self.law,
+            "estimates": self.estimates,
+            "push_peak_n": self.push.peak_n,
+            "cases": [c.as_dict() for c in self.cases],
+        }
+
+
+def _finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+def run_demo(
+    robot: Robot,
+    *,
+    servo: str = "ppi",
+    law: str = "paper",
+    cases: tuple[tuple[float, float, float], ...] = PAPER_CASES,
+    duration_s: float = DEMO_DURATION_S,
+    estimates: Estimates | None = None,
+    controller_period_s: float = DEFAULT_CONTROLLER_PERIOD_S,
+    servo_period_s: float = DEFAULT_SERVO_PERIOD_S,
+    progress: Callable[[int, int, CaseResult], None] | None = None,
+) -> DemoResult:
+    """Run the section 3.3 experiment on ``robot``; exact estimates unless given."""
+    push = demo_push(robot)
+    results = []
+    for i, (cf, cd, cg) in enumerate(cases):
+        real = run_forcefree(
+            robot,
+            cf=cf,
+            cd=cd,
+            cg=cg,
+            duration_s=duration_s,
+            force=push,
+            servo=servo,
+            law=law,
+            estimates=estimates,
+            controller_period_s=controller_period_s,
+            servo_period_s=servo_period_s,
+        )
+        ideal = run_ideal(
+            robot,
+            cf=cf,
+            cd=cd,
+            cg=cg,
+            duration_s=duration_s,
+            force=push,
+            controller_period_s=controller_period_s,
+            servo_period_s=servo_period_s,
+        )
+        case = CaseResult(
+            cf,
+            cd,
+            cg,
+            real,
+            ideal,
+            nrmse(real, ideal),
+            max_tip_error_mm(real, ideal),
+            peak_tip_displacement_mm(real),
+            peak_tip_displacement_mm(ideal),
+        )
+        results.append(case)
+        if progress is not None:
+            progress(i + 1, len(cases), case)
+    return DemoResult(
+        robot.name, servo, law, "exact" if estimates is None else "given", push, results
+    )

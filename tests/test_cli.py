@@ -1,0 +1,68 @@
+"""The ``ffn`` command as a user runs it."""
+
+import json
+
+import pytest
+
+from ffn.cli import main
+
+
+def test_demo_writes_the_json_schema_and_the_plots(tmp_path, capsys):
+    out = tmp_path / "plots"
+    path = tmp_path / "demo.json"
+    assert main(["demo", "--json", str(path), "--out", str(out)]) == 0
+    doc = json.loads(path.read_text())
+    assert doc["robot"] == "mk3s" and doc["servo"] == "ppi" and doc["law"] == "paper"
+    assert [(c["cf"], c["cd"], c["cg"]) for c in doc["cases"]] == [
+        (0.5, 0.0, 0.0),
+        (1.0, 0.0, 0.0),
+        (1.0, 0.5, 0.0),
+    ]
+    for case in doc["cases"]:
+        for key in ("nrmse", "max_tip_error_mm", "peak_tip_displacement_mm"):
+            assert isinstance(case[key], float) and case[key] >= 0
+        assert isinstance(case["stable"], bool)
+    assert len(list(out.glob("*.png"))) == 3
+    table = capsys.readouterr().out
+    assert "nrmse" in table and "mk3s" in table
+
+
+def test_demo_on_another_robot_and_servo(tmp_path):
+    path = tmp_path / "d.json"
+    code = main(
+        [
+            "demo",
+            "--robot",
+            "kr6r900",
+            "--servo",
+            "ideal",
+            "--law",
+            "paper-eq8",
+            "--no-plots",
+            "--json",
+            str(path),
+        ]
+    )
+    assert code == 0
+    doc = json.loads(path.read_text())
+    assert doc["robot"] == "kr6r900" and doc["servo"] == "ideal"
+    assert all(c["stable"] for c in doc["cases"])
+
+
+def test_unknown_robot_is_a_clear_error(capsys):
+    assert main(["demo", "--robot", "ur55", "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown robot 'ur55'" in err and "mk3s" in err
+
+
+def test_unknown_servo_is_refused_by_the_parser(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["demo", "--servo", "pid"])
+    assert info.value.code == 2
+    assert "invalid choice: 'pid'" in capsys.readouterr().err
+
+
+def test_robots_lists_the_registry(capsys):
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    assert "mk3s" in out and "kr6r900" in out

@@ -1,0 +1,138 @@
+"""Friction, servo and gravity models against independent math."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import ffn
+from ffn.errors import ParameterError
+from ffn.models import (
+    FrictionModel,
+    GravityModel,
+    GravityRegressor,
+    GravityTransient,
+    ServoGains,
+    integral_time_for_time_constant,
+    slow_time_constant,
+)
+from ffn.sim import dynamic_parameters
+
+
+def test_friction_is_viscous_plus_coulomb():
+    f = FrictionModel.create([2.0, 0.5], [1.0, 0.2], 2, sign_band=0.0)
+    np.testing.assert_allclose(f.torque(np.array([0.3, -2.0])), [2 * 0.3 + 1, 0.5 * -2 - 0.2])
+    smooth = FrictionModel.create([0.0, 0.0], [1.0, 1.0], 2, sign_band=0.01)
+    tau = smooth.torque(np.array([1.0, -1e-4]))
+    assert tau[0] == pytest.approx(1.0)
+    assert tau[1] == pytest.approx(np.tanh(-0.01))
+
+
+def test_friction_rejects_negative_and_wrong_length():
+    with pytest.raises(ParameterError, match=r"viscous friction D must be >= 0.*-1.0"):
+        FrictionModel.create([-1.0, 0.0], [0.0, 0.0], 2)
+    with pytest.raises(ParameterError, match=r"Coulomb friction mu must have length 2.*\(3,\)"):
+        FrictionModel.create([0.0, 0.0], [0.0, 0.0, 0.0], 2)
+
+
+def test_servo_gains_validation_names_the_value():
+    with pytest.raises(ParameterError, match=r"Kv must be > 0.*0.0"):
+        ServoGains.create(25, 0.0, 1.0, 0.5, 1.0, 2)
+    with pytest.raises(ParameterError, match="Ktau must be finite"):
+        ServoGains.create(25, 150, [1.0, np.nan], 0.5, 1.0, 2)
+
+
+@given(
+    kp=st.floats(5, 60),
+    kv=st.floats(50, 400),
+    ratio=st.floats(3.0, 100.0),
+)
+@settings(max_examples=60, deadline=None)
+def test_integral_time_gives_the_requested_slow_time_constant(kp, kv, ratio):
+    t = ratio / kp  # the integrator is the slow mode, well below the position loop
+    ti = integral_time_for_time_constant(kp, kv, t)
+    assert slow_time_constant(kp, kv, ti) == pytest.approx(t, rel=1e-7)
+
+
+def test_integral_time_rejects_a_time_constant_faster_than_the_position_loop():
+    with pytest.raises(ParameterError, match="T must exceed 1/Kp"):
+        integral_time_for_time_constant(25.0, 150.0, 0.01)
+
+
+def test_mk3s_integral_times_give_the_papers_time_constants(mk3s):
+    np.testing.assert_allclose(
+        slow_time_constant(mk3s.servo.kp, mk3s.servo.kv, mk3s.servo.ti), [0.6, 0.5], rtol=1e-9
+    )
+
+
+@pytest.mark.parametrize("name", ffn.registry_names())
+def test_base_gravity_regressor_reproduces_pinocchio_gravity(name):
+    robot = ffn.load_robot(name)
+    reg = GravityRegressor.from_model(robot.model)
+    a = reg.base_parameters(dynamic_parameters(robot))
+    model = GravityModel.create(reg, a, np.zeros(robot.nq))
+    data = robot.model.createData()
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, robot.nq)
+        np.testing.assert_allclose(
+            model.torque(q), pin.computeGeneralizedGravity(robot.model, data, q), atol=1e-10
+        )
+        np.testing.assert_allclose(reg(q) @ a, model.torque(q), atol=1e-10)
+    # full column rank over the sampled postures
+    stacked = np.vstack([reg(rng.uniform(-np.pi, np.pi, robot.nq)) for _ in range(30)])
+    assert np.linalg.matrix_rank(stacked) == reg.n_base
+
+
+def _scrambled(robot, seed):
+    model = pin.Model(robot.model)
+    rng = np.random.default_rng(seed)
+    for j in range(1, model.njoints):
+        model.inertias[j] = pin.Inertia(
+            rng.uniform(0.5, 5.0), rng.uniform(-0.2, 0.2, 3), np.diag(rng.uniform(0.01, 0.1, 3))
+        )
+    return model
+
+
+@pytest.mark.parametrize("name", ["mk3s", "kr6r900"])
+def test_gravity_regressor_does_not_depend_on_inertias(name):
+    robot = ffn.load_robot(name)
+    reg = GravityRegressor.from_model(robot.model)
+    reg_scrambled = GravityRegressor.from_model(_scrambled(robot, 3))
+    assert reg.names == reg_scrambled.names
+    np.testing.assert_array_equal(reg.combination, reg_scrambled.combination)
+    q = np.random.default_rng(4).uniform(-1, 1, robot.nq)
+    np.testing.assert_array_equal(reg(q), reg_scrambled(q))
+
+
+def test_mk3s_regressor_spans_the_papers_columns(mk3s):
+    """cos q1 and cos(q1+q2) columns of the paper's C(q) lie in the span of the base C(q)."""
+    reg = GravityRegressor.from_model(mk3s.model)
+    rng = np.random.default_rng(5)
+    rows, paper = [], []
+    for _ in range(20):
+        q = rng.uniform(-2, 2, 2)
+        rows.append(reg(q))
+        c1, c12 = np.cos(q[0]), np.cos(q.sum())
+        paper.append([[c1, c12], [0.0, c12]])
+    big = np.vstack(rows)
+    target = np.vstack(paper)
+    coef = np.linalg.lstsq(big, target, rcond=None)[0]
+    np.testing.assert_allclose(big @ coef, target, atol=1e-10)
+
+
+def test_gravity_transient_is_a_first_order_lag_with_time_constant_T():
+    period = 1e-3
+    lag = GravityTransient([0.6, 0.5], period, 2)
+    lag.reset(np.zeros(2))
+    g = np.array([1.0, 2.0])
+    out = [lag.update(g).copy() for _ in range(1000)]
+    t = period * np.arange(1, 1001)
+    expected = np.outer(1 - np.exp(-t / 0.6), [1.0, 0.0]) + np.outer(1 - np.exp(-t / 0.5), [0, 2.0])
+    np.testing.assert_allclose(np.array(out), expected, rtol=1e-10)
+
+
+def test_gravity_transient_starts_settled_when_not_reset_to_a_value():
+    lag = GravityTransient([0.6], 1e-3, 1)
+    np.testing.assert_array_equal(lag.update(np.array([3.0])), [3.0])
