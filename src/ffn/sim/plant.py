@@ -63,7 +63,8 @@ class Plant:
         jac = pin.computeFrameJacobian(
             self.model, self.data, self.q, frame_id, pin.LOCAL_WORLD_ALIGNED
         )
-        return jac[:3].T @ force_world
+        # reshape: Pinocchio returns the Jacobian of a one-joint arm as a flat 6-vector
+        return force_world @ jac[:3].reshape(3, -1)
 
     def step(self, tau_motor: np.ndarray, tau_external: np.ndarray | None, dt: float) -> None:
         """Advance by ``dt`` [s] under the motor torque and the external joint torque [N·m]."""

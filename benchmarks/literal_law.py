@@ -1,0 +1,80 @@
+"""How far the paper's literal law moves the arm, against eq. (6), under variations.
+
+Run: python benchmarks/literal_law.py [--robot mk3s]
+
+For the demo's tip push, prints the realised tip travel, projected on the ideal eq. (6)
+travel and divided by its length, at several times, and whether the run stayed stable. The variations isolate the
+mechanisms described in docs/servo.md: the servo model, its integral action and period,
+the controller period, a monitor filter, and the arm's friction.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+import ffn
+from ffn.demo import demo_push
+from ffn.models import FrictionModel, ServoGains
+from ffn.sim import run_forcefree, run_ideal
+
+TIMES_S = (0.1, 0.2, 0.4, 0.6)
+
+
+def travel_ratios(robot: ffn.Robot, cf: float, cd: float, **kw: object) -> tuple[list[str], str]:
+    period = float(kw.get("controller_period_s", 1e-3))  # type: ignore[arg-type]
+    timing = {k: v for k, v in kw.items() if k in ("controller_period_s", "servo_period_s")}
+    common = {"cf": cf, "cd": cd, "cg": 0.0, "duration_s": 0.6, "force": demo_push(robot)}
+    real = run_forcefree(robot, **common, **kw)  # type: ignore[arg-type]
+    ideal = run_ideal(robot, **common, **timing)  # type: ignore[arg-type]
+    cells = []
+    for t in TIMES_S:
+        k = round(t / period)
+        if k >= real.q.shape[0]:
+            cells.append("-")
+            continue
+        # signed tip travel along the ideal motion's direction, over the ideal travel
+        ideal_travel = ideal.tip[k] - ideal.tip[0]
+        along = (real.tip[k] - real.tip[0]) @ ideal_travel / (ideal_travel @ ideal_travel)
+        cells.append(f"{along:.2f}")
+    status = "yes" if real.stable else f"no ({real.trip_reason}, {real.trip_time_s:.3f} s)"
+    return cells, status
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="mk3s")
+    args = parser.parse_args()
+    base = ffn.load_robot(args.robot)
+    s = base.servo
+    no_integral = dataclasses.replace(
+        base, servo=ServoGains.create(s.kp, s.kv, s.ktau, 1e3 * s.ti, s.monitor_scale, base.nq)
+    )
+    frictionless = dataclasses.replace(base, friction=FrictionModel.zero(base.nq))
+    rows = [
+        ("P-PI servo (default)", base, 1.0, 0.0, {}),
+        ("P-PI, integral action off (Ti x 1000)", no_integral, 1.0, 0.0, {}),
+        ("P-PI, servo period 1 ms", base, 1.0, 0.0, {"servo_period_s": 1e-3}),
+        ("P-PI, controller period 4 ms", base, 1.0, 0.0, {"controller_period_s": 4e-3}),
+        ("P-PI, monitor filter 5 ms", base, 1.0, 0.0, {"monitor_filter_s": 5e-3}),
+        ("idealised servo, eq. (2)", base, 1.0, 0.0, {"servo": "ideal"}),
+        ("P-PI, arm without friction", frictionless, 1.0, 0.0, {}),
+        ("P-PI, arm without friction, cf = 2", frictionless, 2.0, 0.0, {}),
+        ("P-PI, cd = 1", base, 1.0, 1.0, {}),
+        ("P-PI, cd = 0.5", base, 1.0, 0.5, {}),
+        ("P-PI, cf = 2", base, 2.0, 0.0, {}),
+        ("P-PI, cf = 0.5", base, 0.5, 0.0, {}),
+        ("P-PI, cf = 0.5, monitor filter 5 ms", base, 0.5, 0.0, {"monitor_filter_s": 5e-3}),
+        ("idealised servo, cf = 0.5", base, 0.5, 0.0, {"servo": "ideal"}),
+    ]
+    head = " | ".join(f"t = {t} s" for t in TIMES_S)
+    print(f"robot {base.name}, literal law, cg = 0, tip travel realised / eq. (6) (projected on the ideal travel)\n")
+    print(f"| variant | cf | cd | {head} | stable |")
+    print("|---|---:|---:|" + "---:|" * len(TIMES_S) + "---|")
+    for label, robot, cf, cd, kw in rows:
+        cells, status = travel_ratios(robot, cf, cd, **kw)
+        print(f"| {label} | {cf:g} | {cd:g} | {' | '.join(cells)} | {status} |")
+
+
+if __name__ == "__main__":
+    main()
