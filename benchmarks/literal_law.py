@@ -3,9 +3,9 @@
 Run: python benchmarks/literal_law.py [--robot mk3s]
 
 For the demo's tip push, prints the realised tip travel, projected on the ideal eq. (6)
-travel and divided by its length, at several times, and whether the run stayed stable. The variations isolate the
-mechanisms described in docs/servo.md: the servo model, its integral action and period,
-the controller period, a monitor filter, and the arm's friction.
+travel and divided by its length, at several times, and whether the run stayed stable.
+The variations isolate the mechanisms described in docs/servo.md: the servo model, its
+integral action and period, the controller period, a monitor filter, the arm's friction.
 """
 
 from __future__ import annotations
@@ -68,7 +68,10 @@ def main() -> None:
         ("idealised servo, cf = 0.5", base, 0.5, 0.0, {"servo": "ideal"}),
     ]
     head = " | ".join(f"t = {t} s" for t in TIMES_S)
-    print(f"robot {base.name}, literal law, cg = 0, tip travel realised / eq. (6) (projected on the ideal travel)\n")
+    print(
+        f"robot {base.name}, literal law, cg = 0, "
+        "tip travel realised / eq. (6) (projected on the ideal travel)\n"
+    )
     print(f"| variant | cf | cd | {head} | stable |")
     print("|---|---:|---:|" + "---:|" * len(TIMES_S) + "---|")
     for label, robot, cf, cd, kw in rows:

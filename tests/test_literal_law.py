@@ -56,16 +56,16 @@ def _decay_rate(run):
 
 @pytest.mark.parametrize(("cf", "cd"), [(1.0, 0.5), (2.0, 0.5), (1.0, 1.0), (4.0, 0.25)])
 def test_idealised_servo_decay_matches_the_loop_analysis(turntable, cf, cd):
-    run = run_forcefree(turntable, cf=cf, cd=cd, cg=0.0, duration_s=0.5, force=PUSH,
-                        servo="ideal")
+    run = run_forcefree(turntable, cf=cf, cd=cd, cg=0.0, duration_s=0.5, force=PUSH, servo="ideal")
     j = turntable.servo.ktau[0]
     assert _decay_rate(run) == pytest.approx(cf * cd * D / ((1 + cf) * j), rel=0.01)
 
 
 @pytest.mark.parametrize(("cf", "cd"), [(1.0, 0.0), (1.0, 1.0), (1.0, 0.5)])
 def test_ppi_servo_decay_matches_the_loop_analysis(turntable, cf, cd):
-    run = run_forcefree(_without_integral(turntable), cf=cf, cd=cd, cg=0.0, duration_s=0.5,
-                        force=PUSH, servo="ppi")
+    run = run_forcefree(
+        _without_integral(turntable), cf=cf, cd=cd, cg=0.0, duration_s=0.5, force=PUSH, servo="ppi"
+    )
     j = turntable.servo.ktau[0]
     assert _decay_rate(run) == pytest.approx((1 + cd) * D / ((1 + 1 / cf) * j), rel=0.03)
 
