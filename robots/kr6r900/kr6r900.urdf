@@ -6,7 +6,7 @@
      A1 +-170, A2 -190..+45, A3 -120..+156, A4 +-185, A5 +-120, A6 +-350 deg and top speeds
      360, 300, 360, 381, 388, 615 deg/s, re-zeroed to this file's zero posture (upper arm
      vertical, forearm horizontal), directions chosen.
-     Masses (33 kg moving, base not modelled; the data sheet gives 52 kg in all), centres of
+     Masses (30 kg moving, base not modelled; the data sheet gives 52 kg in all), centres of
      mass and inertias are chosen: boxes of each link's size, plausible for the class, not
      KUKA's data. Effort limits are the rated torques chosen in robot.toml. -->
 <robot name="kr6r900">
