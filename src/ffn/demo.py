@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from ffn.metrics import max_tip_error_mm, nrmse, peak_tip_displacement_mm
 from ffn.robot import Robot
@@ -133,29 +134,17 @@ def run_demo(
     push = demo_push(robot)
     results = []
     for i, (cf, cd, cg) in enumerate(cases):
-        real = run_forcefree(
-            robot,
-            cf=cf,
-            cd=cd,
-            cg=cg,
-            duration_s=duration_s,
-            force=push,
-            servo=servo,
-            law=law,
-            estimates=estimates,
-            controller_period_s=controller_period_s,
-            servo_period_s=servo_period_s,
-        )
-        ideal = run_ideal(
-            robot,
-            cf=cf,
-            cd=cd,
-            cg=cg,
-            duration_s=duration_s,
-            force=push,
-            controller_period_s=controller_period_s,
-            servo_period_s=servo_period_s,
-        )
+        common: dict[str, Any] = {
+            "cf": cf,
+            "cd": cd,
+            "cg": cg,
+            "duration_s": duration_s,
+            "force": push,
+            "controller_period_s": controller_period_s,
+            "servo_period_s": servo_period_s,
+        }
+        real = run_forcefree(robot, servo=servo, law=law, estimates=estimates, **common)
+        ideal = run_ideal(robot, **common)
         case = CaseResult(
             cf,
             cd,
