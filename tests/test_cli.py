@@ -10,7 +10,7 @@ from ffn.cli import main
 def test_demo_writes_the_json_schema_and_the_plots(tmp_path, capsys):
     out = tmp_path / "plots"
     path = tmp_path / "demo.json"
-    assert main(["demo", "--json", str(path), "--out", str(out)]) == 0
+    assert main(["demo", "--law", "paper", "--json", str(path), "--out", str(out)]) == 0
     doc = json.loads(path.read_text())
     assert doc["robot"] == "mk3s" and doc["servo"] == "ppi" and doc["law"] == "paper"
     assert [(c["cf"], c["cd"], c["cg"]) for c in doc["cases"]] == [
@@ -19,9 +19,15 @@ def test_demo_writes_the_json_schema_and_the_plots(tmp_path, capsys):
         (1.0, 0.5, 0.0),
     ]
     for case in doc["cases"]:
-        for key in ("nrmse", "max_tip_error_mm", "peak_tip_displacement_mm"):
-            assert isinstance(case[key], float) and case[key] >= 0
         assert isinstance(case["stable"], bool)
+        assert isinstance(case["peak_tip_displacement_mm"], float)
+        for key in ("nrmse", "max_tip_error_mm"):
+            if case["stable"]:
+                assert isinstance(case[key], float) and case[key] >= 0
+            else:  # a run that diverged has no fidelity: null, with the trip's time and reason
+                assert case[key] is None
+                assert case["trip_time_s"] > 0 and case["trip_reason"]
+    assert not doc["cases"][0]["stable"]  # the literal law diverges at cf = 0.5
     assert len(list(out.glob("*.png"))) == 3
     table = capsys.readouterr().out
     assert "nrmse" in table and "mk3s" in table

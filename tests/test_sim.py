@@ -7,8 +7,7 @@ from scipy.integrate import solve_ivp
 
 from ffn.demo import PAPER_CASES, demo_push
 from ffn.metrics import nrmse
-from ffn.models import GravityModel
-from ffn.sim import Estimates, Plant, Push, SimulatedArm, run_forcefree, run_ideal, true_estimates
+from ffn.sim import Plant, Push, SimulatedArm, run_forcefree, run_ideal
 
 
 def test_push_is_smooth_and_peaks_at_its_magnitude():
@@ -76,15 +75,22 @@ def test_eq8_recovers_the_external_torque_under_the_ideal_servo(mk3s):
         np.testing.assert_allclose(-(tau_s - tau_d - tau_g - h_plus_hqdd), tau_f, atol=1e-8)
 
 
-def test_ppi_servo_holds_the_arm_still_without_a_law(kr6):
-    arm = SimulatedArm(kr6, servo="ppi")
-    for _ in range(2000):
+def test_ppi_servo_rejects_a_steady_push_with_its_integral_action(kr6):
+    """A held reference under a constant 30 N push: the sag decays to zero (type-1 loop) and
+    the monitor ends up reading gravity minus the push's joint torque."""
+    push = Push.create(30.0, (-1.0, 0.0, -1.0), 0.0, 0.05, 100.0, 0.05)
+    arm = SimulatedArm(kr6, servo="ppi", force=push)
+    sag = []
+    for _ in range(8000):
         arm.write_reference(kr6.home)
         arm.wait()
-    q, _dq = arm.read_state()
-    assert np.abs(q - kr6.home).max() < 1e-9
+        sag.append(np.abs(arm.read_state()[0] - kr6.home).max())
+    assert max(sag) > 1e-3  # the push does move the arm at first
+    assert sag[-1] < 1e-3 * max(sag)
+    tau_push = arm.plant.external_torque(push(arm.time_s), kr6.tip_frame_id)
+    expected = arm.plant.gravity(arm.plant.q) - tau_push
     np.testing.assert_allclose(
-        arm.read_torque_monitor() * kr6.servo.monitor_scale, arm.plant.gravity(kr6.home), atol=1e-6
+        arm.read_torque_monitor() * kr6.servo.monitor_scale, expected, atol=1e-3
     )
 
 
@@ -121,8 +127,24 @@ def test_literal_law_with_exact_eq8_reproduces_eq6_under_the_ideal_servo(mk3s, c
     real = run_forcefree(mk3s, servo="ideal", law="paper-eq8", **kw)
     ideal = run_ideal(mk3s, **kw)
     assert real.stable
-    assert nrmse(real, ideal) < 1e-3
-    assert nrmse(real, ideal) < 1e-9  # it is in fact exact
+    assert nrmse(real, ideal) < 1e-9  # below the 1e-3 asked for: exact to round-off
+
+
+@pytest.mark.parametrize("case", [(1.0, 0.0, 0.5), (1.0, 0.5, 1.0), (2.0, 0.3, 0.5)])
+def test_exact_eq8_reproduces_eq6_with_gravity_felt(mk3s, case):
+    cf, cd, cg = case
+    kw = {
+        "cf": cf,
+        "cd": cd,
+        "cg": cg,
+        "duration_s": 0.6,
+        "force": demo_push(mk3s),
+        "controller_period_s": 2.5e-4,
+        "servo_period_s": 2.5e-4,
+    }
+    real = run_forcefree(mk3s, servo="ideal", law="paper-eq8", **kw)
+    ideal = run_ideal(mk3s, **kw)
+    assert nrmse(real, ideal) < 1e-9
 
 
 @pytest.mark.parametrize("case", PAPER_CASES)
@@ -157,18 +179,15 @@ def test_literal_law_diverges_for_cf_below_one(mk3s, servo):
 @pytest.mark.parametrize("cf", [1.0, 2.0, 4.0])
 def test_literal_law_feels_inertia_one_plus_cf_under_the_ideal_servo(mk3s, cf):
     """Its own P part counted as external torque: P_k = (tau_f - P_(k-1)) / cf settles at
-    tau_f / (1 + cf), so the arm moves cf / (1 + cf) as far as eq. (6) (half at cf = 1).
-    Checked without the eq. (11) lag, whose own error appears later in a run."""
-    est = true_estimates(mk3s)
-    no_lag = Estimates(
-        est.friction, GravityModel.create(est.gravity.regressor, est.gravity.a, est.gravity.b, None)
-    )
-    kw = {"cf": cf, "cd": 0.0, "cg": 0.0, "duration_s": 0.4, "force": demo_push(mk3s)}
-    real = run_forcefree(mk3s, servo="ideal", estimates=no_lag, **kw)
+    tau_f / (1 + cf), so the arm moves cf / (1 + cf) as far as eq. (6) (half at cf = 1)."""
+    kw = {"cf": cf, "cd": 0.0, "cg": 0.0, "duration_s": 0.6, "force": demo_push(mk3s)}
+    real = run_forcefree(mk3s, servo="ideal", **kw)
     ideal = run_ideal(mk3s, **kw)
     assert real.stable
+    # joint 1, which the push mostly moves; joint 2 drifts from the ratio (0.48 at cf = 1)
+    # because the Coriolis coupling goes with the square of the speed
     travel = (real.q[-1, 0] - real.q[0, 0]) / (ideal.q[-1, 0] - ideal.q[0, 0])
-    assert travel == pytest.approx(cf / (1.0 + cf), abs=0.01)
+    assert travel == pytest.approx(cf / (1.0 + cf), abs=0.005)
 
 
 def test_literal_law_moves_half_as_far_at_cf_one_just_after_the_push(mk3s):

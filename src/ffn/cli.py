@@ -80,13 +80,18 @@ def _demo(args: argparse.Namespace) -> int:
     print(header)
     print("-" * len(header))
     for c in result.cases:
-        stable = (
-            "yes" if c.stable else f"no: {c.realised.trip_reason} at {c.realised.trip_time_s:.3f} s"
-        )
-        print(
-            f"{c.cf:5g} {c.cd:5g} {c.cg:5g} {c.nrmse:9.3g} {c.max_tip_error_mm:11.1f} "
-            f"{c.peak_tip_displacement_mm:9.1f} {c.ideal_peak_tip_displacement_mm:9.1f}  {stable}"
-        )
+        if c.stable:
+            print(
+                f"{c.cf:5g} {c.cd:5g} {c.cg:5g} {c.nrmse:9.3g} {c.max_tip_error_mm:11.1f} "
+                f"{c.peak_tip_displacement_mm:9.1f} {c.ideal_peak_tip_displacement_mm:9.1f}  yes"
+            )
+        else:
+            r = c.realised
+            print(
+                f"{c.cf:5g} {c.cd:5g} {c.cg:5g} {'-':>9} {'-':>11} "
+                f"{c.peak_tip_displacement_mm:9.1f} {c.ideal_peak_tip_displacement_mm:9.1f}  "
+                f"no: {r.trip_reason} at {r.trip_time_s:.3f} s"
+            )
     if not args.no_plots:
         from ffn.plots import plot_demo
 

@@ -70,10 +70,12 @@ def plot_case(case: CaseResult, title: str, path: Path) -> Path:
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    status = "stable" if case.stable else f"TRIPPED at {real.trip_time_s:.3f} s: {real.trip_reason}"
+    if case.stable:
+        status = f"nrmse {case.nrmse:.3g}, worst tip error {case.max_tip_error_mm:.1f} mm"
+    else:
+        status = f"DIVERGED: tripped at {real.trip_time_s:.3f} s ({real.trip_reason})"
     fig.suptitle(
-        f"{title}  (cf, cd, cg) = ({case.cf:g}, {case.cd:g}, {case.cg:g})   "
-        f"nrmse {case.nrmse:.3g}, worst tip error {case.max_tip_error_mm:.1f} mm, {status}",
+        f"{title}  (cf, cd, cg) = ({case.cf:g}, {case.cd:g}, {case.cg:g})   {status}",
         fontsize=10,
     )
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -178,8 +178,9 @@ class GravityTransient:
 
     Read as the servo integrator's first-order lag with time constant T_i behind the gravity
     torque of the posture the arm is in: after a posture change tau_g approaches the new g(q)
-    as 1 - exp(-t / T_i). Discretised exactly for a g(q) held over each controller period.
-    The state starts at the gravity torque of the first posture (the servo has settled there
+    as 1 - exp(-t / T_i). Discretised with the exact decay factor exp(-period / T_i) per
+    controller period, each step moving towards the g(q) of the current sample. The state
+    starts at the gravity torque of the first posture (the servo has settled there
     before the forcefree mode starts).
     """
 

@@ -141,6 +141,7 @@ class SimulatedArm:
         self.plant.reset(q)
         hold = self.plant.gravity(self.plant.q)
         self.servo.settle(hold)
+        self.monitor.reset()
         self._qd = np.array(q, dtype=float)
         self._reading = np.array(self.monitor.sample(hold))
 
@@ -230,7 +231,7 @@ def run_forcefree(
         monitor_filter_s=monitor_filter_s,
         seed=seed,
     )
-    est = true_estimates(robot) if estimates is None else estimates
+    est = true_estimates(robot, servo=servo) if estimates is None else estimates
     controller = ForceFreeController(
         robot.servo,
         est.friction,

@@ -36,6 +36,10 @@ class TorqueMonitor:
         self._rng = np.random.default_rng(seed)
         self._state: np.ndarray | None = None
 
+    def reset(self) -> None:
+        """Forget the filter state (the next reading starts it afresh)."""
+        self._state = None
+
     def sample(self, tau_servo: np.ndarray) -> np.ndarray:
         """A reading [monitor unit] of the servo torque ``tau_servo`` [N·m]."""
         reading = tau_servo / self.scale

@@ -35,9 +35,17 @@ def dynamic_parameters(robot: Robot) -> np.ndarray:
     )
 
 
-def true_estimates(robot: Robot, regressor: GravityRegressor | None = None) -> Estimates:
-    """Exact estimates: true friction, true base gravity parameters, offset and T."""
+def true_estimates(
+    robot: Robot, regressor: GravityRegressor | None = None, *, servo: str = "ppi"
+) -> Estimates:
+    """Exact estimates: true friction, true base gravity parameters, offset and T.
+
+    ``servo`` names the servo the arm runs: the P-PI servo's gravity compensation has the
+    transient of eq. (11) with the true time constants; the idealised servo compensates
+    gravity at once (eq. (4)), so its exact estimate has no transient.
+    """
     reg = GravityRegressor.from_model(robot.model) if regressor is None else regressor
     a = reg.base_parameters(dynamic_parameters(robot))
-    gravity = GravityModel.create(reg, a, robot.offset, robot.gravity_time_constants)
+    time_constants = None if servo == "ideal" else robot.gravity_time_constants
+    gravity = GravityModel.create(reg, a, robot.offset, time_constants)
     return Estimates(robot.friction, gravity)
