@@ -40,19 +40,15 @@ def plot_case(case: CaseResult, title: str, path: Path) -> Path:
     ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3)
     ax = axes[0, 1]
+    d_real = 1e3 * (real.tip - ideal.tip[0])
+    d_ideal = 1e3 * (ideal.tip - ideal.tip[0])
     for k, name in enumerate("xyz"):
-        if np.ptp(ideal.tip[:, k]) < 1e-6 and np.ptp(real.tip[:, k]) < 1e-6:
-            continue
-        (line,) = ax.plot(real.t, 1e3 * real.tip[:, k], label=f"tip {name} realised")
-        ax.plot(
-            ideal.t,
-            1e3 * ideal.tip[:, k],
-            "--",
-            color=line.get_color(),
-            label=f"tip {name} eq. (6)",
-        )
+        if np.ptp(d_ideal[:, k]) < 1e-3 and np.ptp(d_real[:, k]) < 1e-3:
+            continue  # an axis along which neither tip moves (a planar arm's y)
+        (line,) = ax.plot(real.t, d_real[:, k], label=f"tip {name} realised")
+        ax.plot(ideal.t, d_ideal[:, k], "--", color=line.get_color(), label=f"tip {name} eq. (6)")
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("tip position [mm]")
+    ax.set_ylabel("tip displacement from start [mm]")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     ax = axes[1, 0]
