@@ -1,6 +1,6 @@
 """How far the paper's literal law moves the arm, against eq. (6), under variations.
 
-Run: python benchmarks/literal_law.py [--robot mk3s]
+Run: python benchmarks/literal_law.py [--robot mk3s] [--rest]
 
 For the demo's tip push, prints the realised tip travel, projected on the ideal eq. (6)
 travel and divided by its length, at several times, and whether the run stayed stable.
@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+
+import numpy as np
 
 import ffn
 from ffn.demo import demo_push
@@ -41,10 +43,29 @@ def travel_ratios(robot: ffn.Robot, cf: float, cd: float, **kw: object) -> tuple
     return cells, status
 
 
+def rest_table(duration_s: float = 3.0) -> None:
+    """Tip drift from rest with no force, every registry robot, both servos."""
+    print(f"literal law from rest, no force, {duration_s:g} s, exact estimates, no noise\n")
+    print("| robot | servo | (cf, cd, cg) | tip drift [mm] | stable |")
+    print("|---|---|---|---:|---|")
+    for name in ffn.registry_names():
+        robot = ffn.load_robot(name)
+        for servo in ("ppi", "ideal"):
+            for cf, cd, cg in ((1.0, 0.0, 0.0), (1.0, 0.5, 0.0), (1.0, 1.0, 0.0)):
+                run = run_forcefree(robot, cf=cf, cd=cd, cg=cg, duration_s=duration_s, servo=servo)
+                drift = 1e3 * np.linalg.norm(run.tip - run.tip[0], axis=1).max()
+                status = "yes" if run.stable else f"no, trips at {run.trip_time_s:.2f} s"
+                print(f"| {name} | {servo} | ({cf:g}, {cd:g}, {cg:g}) | {drift:.2g} | {status} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="mk3s")
+    parser.add_argument("--rest", action="store_true", help="the drift-at-rest table instead")
     args = parser.parse_args()
+    if args.rest:
+        rest_table()
+        return
     base = ffn.load_robot(args.robot)
     s = base.servo
     no_integral = dataclasses.replace(

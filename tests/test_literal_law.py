@@ -85,3 +85,12 @@ def test_ppi_servo_barely_scales_the_inertia(turntable, cf):
         assert travel == pytest.approx(1.0, abs=0.02)
     else:
         assert 0.85 < travel < 1.0  # far from the 1 / cf that eq. (6) asks for
+
+
+def test_ppi_integral_action_slows_the_braking(turntable):
+    """With the integral action on, the servo slowly takes over friction: the decay after a
+    push is slower than the fixed point without it predicts (measured 2.6 /s against 4.0 /s
+    at (1, 0, 0))."""
+    run = run_forcefree(turntable, cf=1.0, cd=0.0, cg=0.0, duration_s=0.5, force=PUSH)
+    predicted = D / (2.0 * turntable.servo.ktau[0])
+    assert 0.5 * predicted < _decay_rate(run) < 0.8 * predicted

@@ -6,8 +6,18 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from ffn.demo import PAPER_CASES, demo_push
+from ffn.interface import RobotInterface
 from ffn.metrics import nrmse
 from ffn.sim import Plant, Push, SimulatedArm, run_forcefree, run_ideal
+
+
+def test_simulated_arm_is_a_robot_interface(mk3s):
+    arm = SimulatedArm(mk3s)
+    assert isinstance(arm, RobotInterface)
+    q, _dq = arm.read_state()
+    q[0] += 1.0  # a copy: the caller cannot move the arm by writing into what it read
+    assert arm.read_state()[0][0] == pytest.approx(mk3s.home[0])
+    assert arm.period_s == pytest.approx(1e-3)
 
 
 def test_push_is_smooth_and_peaks_at_its_magnitude():

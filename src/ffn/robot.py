@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -46,7 +46,6 @@ class Robot:
         offset: the true constant torque offset b of eq. (10) [N·m].
         gravity_time_constants: slow servo time constant T of eq. (11) per joint [s].
         description: one line for people.
-        sources: where each number comes from, by key.
         visual_model: Pinocchio visual geometry, when the URDF has one.
         urdf_path: the URDF file the model was built from.
         demo_push_n: peak of the demo's tip push [N] (section 3.3 uses about 100 N).
@@ -62,7 +61,6 @@ class Robot:
     offset: np.ndarray
     gravity_time_constants: np.ndarray
     description: str = ""
-    sources: dict[str, str] = field(default_factory=dict)
     visual_model: pin.GeometryModel | None = None
     urdf_path: Path | None = None
     demo_push_n: float = 100.0
@@ -255,11 +253,10 @@ def _generic(
         friction=FrictionModel.zero(n),
         offset=frozen(np.zeros(n)),
         gravity_time_constants=frozen(time_constants),
-        description=f"{name} with generic defaults (not in the registry)",
-        sources={
-            "all": "generic defaults: MK3S gains (section 3.1), Ktau = diag H(home), "
-            "no friction, T = 0.5 s (chosen)"
-        },
+        description=(
+            f"{name} with generic defaults (not in the registry): MK3S gains (section 3.1), "
+            "Ktau = diag H(home), no friction, T = 0.5 s (chosen)"
+        ),
         visual_model=visual,
         urdf_path=urdf,
     )
@@ -342,7 +339,6 @@ def _load_registry(path: Path) -> Robot:
         offset=frozen(np.array(offset)),
         gravity_time_constants=time_constants,
         description=str(doc.get("description", "")),
-        sources={str(k): str(v) for k, v in doc.get("sources", {}).items()},
         visual_model=visual,
         urdf_path=urdf_path,
         demo_push_n=float(doc.get("demo", {}).get("push_peak_n", 100.0)),
