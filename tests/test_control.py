@@ -90,6 +90,15 @@ def test_wrong_vector_length_names_the_argument(mk3s, estimates, which):
         c.step(**args)
 
 
+@pytest.mark.parametrize("which", ["q", "dq", "tau_monitor"])
+def test_non_finite_input_names_the_argument(mk3s, estimates, which):
+    c = _controller(mk3s, estimates)
+    args = {"q": mk3s.home.copy(), "dq": np.zeros(2), "tau_monitor": np.zeros(2)}
+    args[which][1] = np.nan
+    with pytest.raises(ParameterError, match=rf"{which} must be finite, got \[.*nan\]"):
+        c.step(**args)
+
+
 def test_estimates_with_another_joint_count_are_rejected(mk3s, kr6):
     est6 = true_estimates(kr6)
     with pytest.raises(ParameterError, match="friction estimate has 6 joints, the servo has 2"):

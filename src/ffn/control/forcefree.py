@@ -89,13 +89,11 @@ class ForceFreeController:
         self._k_friction = gain * (1.0 / self.cf - self.cd)
         self._k_gravity = gain * (1.0 / self.cf - self.cg)
         self._shape = (n,)
-        self.last_command: np.ndarray | None = None
 
     def reset(self) -> None:
         """Forget the state (the gravity transient restarts settled at the next posture)."""
         if self._transient is not None:
             self._transient.reset()
-        self.last_command = None
 
     def step(self, q: npt.ArrayLike, dq: npt.ArrayLike, tau_monitor: npt.ArrayLike) -> np.ndarray:
         """One controller period: the position reference qd [rad] from the measurements.
@@ -124,8 +122,15 @@ class ForceFreeController:
             tau_f = self._external_torque()  # eq. (8), exact
             u = tau_f / self.cf - self.cd * tau_d - self.cg * tau_g
             qd = q + self._inv_kp * (dq + self._inv_kvkt * u)  # eq. (7)
-        self.last_command = qd
+        if not np.isfinite(qd).all():
+            self._raise_non_finite(q, dq, tau_monitor)
         return qd
+
+    def _raise_non_finite(self, q: np.ndarray, dq: np.ndarray, tau_monitor: np.ndarray) -> None:
+        for name, value in (("q", q), ("dq", dq), ("tau_monitor", tau_monitor)):
+            if not np.isfinite(value).all():
+                raise ParameterError(f"{name} must be finite, got {value.tolist()}")
+        raise ParameterError("the command is not finite (an estimate returned a non-finite torque)")
 
     def _check(self, name: str, value: npt.ArrayLike) -> np.ndarray:
         if type(value) is np.ndarray and value.shape == self._shape and value.dtype == float:

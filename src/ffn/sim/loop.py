@@ -52,7 +52,7 @@ class Trajectory:
         tau_monitor: torque monitor readings [monitor unit], (N, n) (ideal twin: zeros).
         force: external force [N], world frame, (N, 3).
         tip: tip position [m], world frame, (N, 3).
-        stable: False when the run tripped (non-finite, reference outside the joint
+        stable: False when the run tripped (non-finite state, reference outside the joint
             range, or following error above the trip).
         trip_time_s: when it tripped [s], or None.
         trip_reason: why it tripped, or "".
@@ -254,15 +254,18 @@ def run_forcefree(
     for k in range(n_steps):
         q, dq = arm.read_state()
         mon = arm.read_torque_monitor()
-        qd = controller.step(q, dq, mon)
-        t[k], qs[k], dqs[k], qds[k], mons[k] = arm.time_s, q, dq, qd, mon
+        t[k], qs[k], dqs[k], mons[k] = arm.time_s, q, dq, mon
         forces[k] = arm.force_now()
-        if not (np.all(np.isfinite(qd)) and np.all(np.isfinite(q))):
-            reason = "non-finite state or reference"
-        elif np.any(qd < lower) or np.any(qd > upper):
-            reason = "reference outside the joint range"
-        elif np.max(np.abs(qd - q)) > MAX_FOLLOWING_ERROR_RAD:
-            reason = f"following error above {MAX_FOLLOWING_ERROR_RAD} rad"
+        if not (np.isfinite(q).all() and np.isfinite(dq).all()):
+            qd = q
+            reason = "non-finite state"
+        else:
+            qd = controller.step(q, dq, mon)
+            if np.any(qd < lower) or np.any(qd > upper):
+                reason = "reference outside the joint range"
+            elif np.max(np.abs(qd - q)) > MAX_FOLLOWING_ERROR_RAD:
+                reason = f"following error above {MAX_FOLLOWING_ERROR_RAD} rad"
+        qds[k] = qd
         if reason:
             stable, trip_time = False, float(arm.time_s)
             break
