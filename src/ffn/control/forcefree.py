@@ -7,6 +7,7 @@ inertia: gravity comes from the kinematic regressor C(q) and the coefficients a,
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -122,7 +123,7 @@ class ForceFreeController:
             tau_f = self._external_torque()  # eq. (8), exact
             u = tau_f / self.cf - self.cd * tau_d - self.cg * tau_g
             qd = q + self._inv_kp * (dq + self._inv_kvkt * u)  # eq. (7)
-        if not np.isfinite(qd).all():
+        if not math.isfinite(qd.dot(qd)):  # one cheap test: a NaN or inf anywhere shows here
             self._raise_non_finite(q, dq, tau_monitor)
         return qd
 
