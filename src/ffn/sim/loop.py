@@ -108,7 +108,6 @@ class SimulatedArm:
                 f"controller period {tc} s must be a whole multiple of the servo period {ts} s"
             )
         self.robot = robot
-        self.servo_name = servo
         self._period = tc
         self.servo_period_s = ts
         self._substeps = round(ratio)
