@@ -121,60 +121,36 @@ def test_ppi_position_error_decays_with_the_slow_time_constant(mk3s):
         assert -1.0 / slope == pytest.approx(expected, rel=0.05)
 
 
-@pytest.mark.parametrize("case", PAPER_CASES)
+def _eq8_fidelity(robot, case, controller_period_s, servo_period_s=2.5e-4):
+    """The oracle law under the idealised servo: (stable, nrmse against eq. (6))."""
+    cf, cd, cg = case
+    kw = {
+        "cf": cf,
+        "cd": cd,
+        "cg": cg,
+        "duration_s": 0.6,
+        "force": demo_push(robot),
+        "controller_period_s": controller_period_s,
+        "servo_period_s": servo_period_s,
+    }
+    real = run_forcefree(robot, servo="ideal", law="paper-eq8", **kw)
+    return real.stable, nrmse(real, run_ideal(robot, **kw))
+
+
+@pytest.mark.parametrize("case", [*PAPER_CASES, (1.0, 0.0, 0.5), (1.0, 0.5, 1.0), (2.0, 0.3, 0.5)])
 def test_literal_law_with_exact_eq8_reproduces_eq6_under_the_ideal_servo(mk3s, case):
-    """With the controller sampling at the integration step, eq. (6) is met to round-off."""
-    cf, cd, cg = case
-    kw = {
-        "cf": cf,
-        "cd": cd,
-        "cg": cg,
-        "duration_s": 0.6,
-        "force": demo_push(mk3s),
-        "controller_period_s": 2.5e-4,
-        "servo_period_s": 2.5e-4,
-    }
-    real = run_forcefree(mk3s, servo="ideal", law="paper-eq8", **kw)
-    ideal = run_ideal(mk3s, **kw)
-    assert real.stable
-    assert nrmse(real, ideal) < 1e-9  # below the 1e-3 asked for: exact to round-off
-
-
-@pytest.mark.parametrize("case", [(1.0, 0.0, 0.5), (1.0, 0.5, 1.0), (2.0, 0.3, 0.5)])
-def test_exact_eq8_reproduces_eq6_with_gravity_felt(mk3s, case):
-    cf, cd, cg = case
-    kw = {
-        "cf": cf,
-        "cd": cd,
-        "cg": cg,
-        "duration_s": 0.6,
-        "force": demo_push(mk3s),
-        "controller_period_s": 2.5e-4,
-        "servo_period_s": 2.5e-4,
-    }
-    real = run_forcefree(mk3s, servo="ideal", law="paper-eq8", **kw)
-    ideal = run_ideal(mk3s, **kw)
-    assert nrmse(real, ideal) < 1e-9
+    """With the controller sampling at the integration step, eq. (6) is met to round-off,
+    for the paper's three cases and with gravity felt (cg > 0)."""
+    stable, error = _eq8_fidelity(mk3s, case, controller_period_s=2.5e-4)
+    assert stable
+    assert error < 1e-9  # below the 1e-3 asked for: exact to round-off
 
 
 @pytest.mark.parametrize("case", PAPER_CASES)
 def test_at_one_millisecond_the_only_residual_is_the_held_reference(mk3s, case):
-    cf, cd, cg = case
-    results = []
-    for period in (1e-3, 5e-4):
-        kw = {
-            "cf": cf,
-            "cd": cd,
-            "cg": cg,
-            "duration_s": 0.6,
-            "force": demo_push(mk3s),
-            "controller_period_s": period,
-        }
-        results.append(
-            nrmse(run_forcefree(mk3s, servo="ideal", law="paper-eq8", **kw), run_ideal(mk3s, **kw))
-        )
-    assert results[0] < 5e-3
-    assert results[1] < 0.5 * results[0]  # shrinks at least linearly with the period
+    (_, at_1ms), (_, at_half_ms) = (_eq8_fidelity(mk3s, case, p) for p in (1e-3, 5e-4))
+    assert at_1ms < 5e-3
+    assert at_half_ms < 0.5 * at_1ms  # shrinks at least linearly with the period
 
 
 @pytest.mark.parametrize("servo", ["ideal", "ppi"])
