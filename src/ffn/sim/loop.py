@@ -119,14 +119,7 @@ class SimulatedArm:
             robot.servo.monitor_scale, monitor_noise, monitor_filter_s, tc, seed
         )
         self.force = force
-        self._frame_id = (
-            robot.tip_frame_id
-            if force is None or force.frame is None
-            else (robot.frame_id(force.frame))
-        )
-        self.time_s = 0.0
-        self._qd = np.array(robot.home, dtype=float)
-        self._reading = np.zeros(robot.nq)
+        self._frame_id = _force_frame_id(robot, force)
         self.reset(robot.home)
 
     @property
@@ -193,8 +186,17 @@ class SimulatedArm:
         return self.plant.external_torque(f, self._frame_id)
 
 
-def _tips(robot: Robot, q: np.ndarray, frame_id: int) -> np.ndarray:
+def _force_frame_id(robot: Robot, force: Push | None) -> int:
+    """Where the force acts: its own frame, or the robot's tip by default."""
+    if force is None or force.frame is None:
+        return robot.tip_frame_id
+    return robot.frame_id(force.frame)
+
+
+def _tips(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """Tip positions [m] along a trajectory (at the tip, wherever the force acts)."""
     data = robot.model.createData()
+    frame_id = robot.tip_frame_id
     out = np.empty((q.shape[0], 3))
     for k in range(q.shape[0]):
         pin.framesForwardKinematics(robot.model, data, q[k])
@@ -280,7 +282,7 @@ def run_forcefree(
         qd=qds[:end],
         tau_monitor=mons[:end],
         force=forces[:end],
-        tip=_tips(robot, np.nan_to_num(qs), arm._frame_id),
+        tip=_tips(robot, np.nan_to_num(qs)),
         stable=stable,
         trip_time_s=trip_time,
         trip_reason=reason,
@@ -301,11 +303,7 @@ def run_ideal(
     """Integrate eq. (6) from rest at home under the same force, sampled like a run."""
     arm = IdealArm(robot, cf, cd, cg)
     arm.reset(robot.home)
-    frame_id = (
-        robot.tip_frame_id
-        if force is None or force.frame is None
-        else (robot.frame_id(force.frame))
-    )
+    frame_id = _force_frame_id(robot, force)
     substeps = round(controller_period_s / servo_period_s)
     n_steps = round(duration_s / controller_period_s) + 1
     n = robot.nq
@@ -332,5 +330,5 @@ def run_ideal(
         qd=qs.copy(),
         tau_monitor=np.zeros((n_steps, n)),
         force=forces,
-        tip=_tips(robot, qs, frame_id),
+        tip=_tips(robot, qs),
     )
