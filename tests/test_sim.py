@@ -194,7 +194,7 @@ def test_literal_law_on_the_ppi_servo_falls_short_of_eq6_at_cf_one(mk3s):
 
 
 def test_tip_is_recorded_at_the_tip_when_the_push_acts_elsewhere(mk3s):
-    push = Push.create(50.0, (-1.0, 0.0, 0.0), 0.0, 0.01, 0.01, 0.01, frame="link1")
+    push = Push.create(50.0, (-1.0, 0.0, 0.0), 0.0, 0.01, 0.01, 0.01, frame="link2")
     run = run_forcefree(mk3s, cf=1.0, cd=0.5, cg=0.0, duration_s=0.1, force=push)
     np.testing.assert_allclose(run.tip[-1], mk3s.frame_position(run.q[-1]), atol=1e-12)
-    assert np.linalg.norm(run.tip[-1] - run.tip[0]) > 1e-4  # a push on link 1 moves the arm
+    assert np.linalg.norm(run.tip[-1] - run.tip[0]) > 1e-4  # a push at the elbow moves the arm
