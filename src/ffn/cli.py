@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ffn import __version__
-from ffn.control.forcefree import LAWS
+from ffn.control.forcefree import DEFAULT_LAW, LAWS
 from ffn.errors import FfnError
 from ffn.sim.servo import SERVOS
 
@@ -40,9 +40,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     demo.add_argument(
         "--law",
-        default="paper",
+        default=DEFAULT_LAW,
         choices=sorted(LAWS),
-        help="forcefree law (default: paper, eq. (7) with eq. (9))",
+        help=f"forcefree law (default: {DEFAULT_LAW})",
     )
     demo.add_argument(
         "--out",

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from ffn.control.forcefree import DEFAULT_LAW
 from ffn.metrics import max_tip_error_mm, nrmse, peak_tip_displacement_mm
 from ffn.robot import Robot
 from ffn.sim.forces import Push
@@ -122,7 +123,7 @@ def run_demo(
     robot: Robot,
     *,
     servo: str = "ppi",
-    law: str = "paper",
+    law: str = DEFAULT_LAW,
     cases: tuple[tuple[float, float, float], ...] = PAPER_CASES,
     duration_s: float = DEMO_DURATION_S,
     estimates: Estimates | None = None,

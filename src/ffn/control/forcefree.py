@@ -19,7 +19,7 @@ from ffn.models.friction import FrictionModel
 from ffn.models.gravity import GravityModel, GravityTransient
 from ffn.models.servo import ServoGains
 
-__all__ = ["LAWS", "ForceFreeController"]
+__all__ = ["DEFAULT_LAW", "LAWS", "ForceFreeController"]
 
 #: The laws this controller implements, with one line each.
 LAWS: dict[str, str] = {
@@ -29,6 +29,10 @@ LAWS: dict[str, str] = {
         "(an oracle: not realisable on a real arm, for checking the law's algebra)"
     ),
 }
+
+
+#: The law used when none is named: the best model-free one measured so far.
+DEFAULT_LAW = "paper"
 
 
 class ForceFreeController:
@@ -58,7 +62,7 @@ class ForceFreeController:
         cd: float,
         cg: float,
         period_s: float = 1e-3,
-        law: str = "paper",
+        law: str = DEFAULT_LAW,
         external_torque: Callable[[], np.ndarray] | None = None,
     ) -> None:
         self.cf = scalar("cf", cf, positive=True)

@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from ffn._validate import scalar
-from ffn.control.forcefree import ForceFreeController
+from ffn.control.forcefree import DEFAULT_LAW, ForceFreeController
 from ffn.errors import ParameterError
 from ffn.robot import Robot
 from ffn.sim.forces import Push
@@ -213,7 +213,7 @@ def run_forcefree(
     duration_s: float,
     force: Push | None = None,
     servo: str = "ppi",
-    law: str = "paper",
+    law: str = DEFAULT_LAW,
     estimates: Estimates | None = None,
     controller_period_s: float = DEFAULT_CONTROLLER_PERIOD_S,
     servo_period_s: float = DEFAULT_SERVO_PERIOD_S,
