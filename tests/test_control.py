@@ -123,7 +123,9 @@ def test_commands_are_identical_when_the_urdf_inertias_are_scrambled(name):
     est = true_estimates(robot)
     push = Push.create(robot.demo_push_n, (-1, 0, 0), 0.02, 0.02, 0.01, 0.02)
     run = run_forcefree(robot, cf=1.0, cd=0.5, cg=0.2, duration_s=0.2, force=push)
-    reg_scrambled = GravityRegressor.from_model(_scramble(robot.model, 7))
+    reg_scrambled = GravityRegressor.from_model(
+        _scramble(robot.model, 7), assume_zero=robot.gravity_assume_zero
+    )
     gravity_scrambled = GravityModel.create(
         reg_scrambled, est.gravity.a, est.gravity.b, est.gravity.time_constants
     )

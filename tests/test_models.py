@@ -98,28 +98,40 @@ def _scrambled(robot, seed):
 @pytest.mark.parametrize("name", ["mk3s", "kr6r900"])
 def test_gravity_regressor_does_not_depend_on_inertias(name):
     robot = ffn.load_robot(name)
-    reg = GravityRegressor.from_model(robot.model)
-    reg_scrambled = GravityRegressor.from_model(_scrambled(robot, 3))
+    reg = robot.gravity_regressor()
+    reg_scrambled = GravityRegressor.from_model(
+        _scrambled(robot, 3), assume_zero=robot.gravity_assume_zero
+    )
     assert reg.names == reg_scrambled.names
     np.testing.assert_array_equal(reg.combination, reg_scrambled.combination)
     q = np.random.default_rng(4).uniform(-1, 1, robot.nq)
     np.testing.assert_array_equal(reg(q), reg_scrambled(q))
 
 
-def test_mk3s_regressor_spans_the_papers_columns(mk3s):
-    """cos q1 and cos(q1+q2) columns of the paper's C(q) lie in the span of the base C(q)."""
-    reg = GravityRegressor.from_model(mk3s.model)
+def test_mk3s_regressor_is_the_papers_c_of_q(mk3s):
+    """Section 2.4: C(q) = [[cos q1, cos(q1+q2)], [0, cos(q1+q2)]], a in the paper's form."""
+    reg = mk3s.gravity_regressor()
+    assert reg.names == ("m*cx[joint1]", "m*cx[joint2]")
     rng = np.random.default_rng(5)
-    rows, paper = [], []
     for _ in range(20):
         q = rng.uniform(-2, 2, 2)
-        rows.append(reg(q))
         c1, c12 = np.cos(q[0]), np.cos(q.sum())
-        paper.append([[c1, c12], [0.0, c12]])
-    big = np.vstack(rows)
-    target = np.vstack(paper)
-    coef = np.linalg.lstsq(big, target, rcond=None)[0]
-    np.testing.assert_allclose(big @ coef, target, atol=1e-10)
+        np.testing.assert_allclose(reg(q), [[c1, c12], [0.0, c12]], atol=1e-12)
+    # a from the URDF's masses and lengths (lc1 from docs/units.md), in monitor units
+    a = reg.base_parameters(dynamic_parameters(mk3s)) / mk3s.servo.monitor_scale
+    np.testing.assert_allclose(a, [0.114, 0.041], rtol=1e-4)
+
+
+def test_mk3s_unrestricted_regressor_adds_the_sine_columns(mk3s):
+    reg = GravityRegressor.from_model(mk3s.model)
+    assert reg.n_base == 4
+    q = np.array([0.3, 0.5])
+    np.testing.assert_allclose(reg(q)[:, [1, 3]], [[-np.sin(0.3), -np.sin(0.8)], [0, -np.sin(0.8)]])
+
+
+def test_assume_zero_names_must_be_base_parameters(mk3s):
+    with pytest.raises(ParameterError, match=r"m\*cq\[joint1\].*known: m\*cx\[joint1\]"):
+        GravityRegressor.from_model(mk3s.model, assume_zero=("m*cq[joint1]",))
 
 
 def test_gravity_transient_is_a_first_order_lag_with_time_constant_T():

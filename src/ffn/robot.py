@@ -21,6 +21,7 @@ import pinocchio as pin
 from ffn._validate import frozen, vector
 from ffn.errors import ConfigurationError, ParameterError, RobotNotFoundError
 from ffn.models.friction import FrictionModel
+from ffn.models.gravity import GravityRegressor
 from ffn.models.servo import ServoGains, integral_time_for_time_constant
 
 __all__ = ["Robot", "load_robot", "registry_names", "registry_path"]
@@ -49,6 +50,8 @@ class Robot:
         visual_model: Pinocchio visual geometry, when the URDF has one.
         urdf_path: the URDF file the model was built from.
         demo_push_n: peak of the demo's tip push [N] (section 3.3 uses about 100 N).
+        gravity_assume_zero: base gravity parameters that the arm's design makes zero
+            (left out of C(q); see :class:`ffn.models.GravityRegressor`).
 
     """
 
@@ -64,6 +67,11 @@ class Robot:
     visual_model: pin.GeometryModel | None = None
     urdf_path: Path | None = None
     demo_push_n: float = 100.0
+    gravity_assume_zero: tuple[str, ...] = ()
+
+    def gravity_regressor(self) -> GravityRegressor:
+        """The base gravity regressor C(q) of eq. (10), from the kinematics only."""
+        return GravityRegressor.from_model(self.model, assume_zero=self.gravity_assume_zero)
 
     @property
     def nq(self) -> int:
@@ -342,4 +350,12 @@ def _load_registry(path: Path) -> Robot:
         visual_model=visual,
         urdf_path=urdf_path,
         demo_push_n=float(doc.get("demo", {}).get("push_peak_n", 100.0)),
+        gravity_assume_zero=_assume_zero(doc, path),
     )
+
+
+def _assume_zero(doc: dict[str, Any], path: Path) -> tuple[str, ...]:
+    value = doc.get("gravity", {}).get("assume_zero", [])
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ConfigurationError(f"{path}: [gravity] assume_zero must be a list of names")
+    return tuple(value)

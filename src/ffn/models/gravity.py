@@ -6,6 +6,13 @@ per body; under gravity only the mass and first moments (m, m c_x, m c_y, m c_z)
 columns that never act are dropped and the linearly dependent ones folded into a base set
 with a pivoted QR over random postures, so that C(q) has full column rank. Nothing here
 reads a mass or an inertia: the model's inertial values never enter Y(q).
+
+C(q) is divided by the magnitude of gravity, so that it is dimensionless (cosines and sines
+for a planar arm) and each base parameter a is a torque [N·m]: for the MK3S, C(q) is the
+paper's matrix of section 2.4 and a, divided by the monitor scale, is the paper's a.
+A robot may declare base parameters that its design makes zero (``assume_zero``: the paper's
+C(q) has no sine columns, i.e. each link's centre of mass lies on the line through its
+joints); they are left out of C(q).
 """
 
 from __future__ import annotations
@@ -49,10 +56,23 @@ class GravityRegressor:
     names: tuple[str, ...]
     _data: pin.Data = field(repr=False)
     _zero: np.ndarray = field(repr=False)
+    _g0: float = field(repr=False, default=1.0)
 
     @classmethod
-    def from_model(cls, model: pin.Model, seed: int = 0) -> GravityRegressor:
-        """Build the base regressor of ``model`` from random postures (seeded)."""
+    def from_model(
+        cls, model: pin.Model, seed: int = 0, assume_zero: tuple[str, ...] = ()
+    ) -> GravityRegressor:
+        """Build the base regressor of ``model`` from random postures (seeded).
+
+        Args:
+            model: the arm's Pinocchio model (kinematics and gravity vector only).
+            seed: seed of the random postures.
+            assume_zero: names of base parameters taken as zero by design (left out).
+
+        """
+        g0 = float(np.linalg.norm(model.gravity.linear))
+        if not g0 > 0:
+            raise ParameterError(f"the model's gravity must be non-zero, got {g0} m/s^2")
         rng = np.random.default_rng(seed)
         data = model.createData()
         nv = model.nv
@@ -89,13 +109,21 @@ class GravityRegressor:
             f"{_PARAM_NAMES[int(c) % 10]}[{model.names[int(c) // 10 + 1]}]"
             for c in static[independent]
         )
+        unknown = sorted(set(assume_zero) - set(names))
+        if unknown:
+            raise ParameterError(
+                f"assume_zero names {unknown} are not base gravity parameters; "
+                f"known: {', '.join(names)}"
+            )
+        keep = np.array([nm not in assume_zero for nm in names], dtype=bool)
         return cls(
             model,
-            frozen(static[independent]),
-            frozen(combination),
-            names,
+            frozen(static[independent][keep]),
+            frozen(g0 * combination[keep]),
+            tuple(nm for nm, k in zip(names, keep, strict=True) if k),
             data,
             frozen(np.zeros(nv)),
+            g0,
         )
 
     @property
@@ -114,18 +142,18 @@ class GravityRegressor:
         return pin.computeJointTorqueRegressor(self.model, self._data, q, zero, zero)
 
     def __call__(self, q: npt.ArrayLike) -> np.ndarray:
-        """C(q) of eq. (10), shape (n, n_base)."""
+        """C(q) of eq. (10), shape (n, n_base), dimensionless."""
         qv = vector("q", q, self.nq)
-        return np.array(self.full(qv)[:, self.columns])
+        return np.array(self.full(qv)[:, self.columns]) / self._g0
 
     def base_parameters(self, dynamic_parameters: np.ndarray) -> np.ndarray:
-        """Base parameters a from Pinocchio's full inertial parameter vector (simulation truth)."""
+        """Base parameters a [N·m] from the full inertial parameter vector (simulation truth)."""
         return np.asarray(self.combination @ dynamic_parameters)
 
     def expand(self, a: np.ndarray) -> np.ndarray:
         """A full parameter vector pi with g(q) = Y(q) pi equal to C(q) a (for fast evaluation)."""
         pi = np.zeros(self.combination.shape[1])
-        pi[self.columns] = a
+        pi[self.columns] = np.asarray(a) / self._g0
         return pi
 
 

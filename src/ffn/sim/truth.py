@@ -44,7 +44,7 @@ def true_estimates(
     transient of eq. (11) with the true time constants; the idealised servo compensates
     gravity at once (eq. (4)), so its exact estimate has no transient.
     """
-    reg = GravityRegressor.from_model(robot.model) if regressor is None else regressor
+    reg = robot.gravity_regressor() if regressor is None else regressor
     a = reg.base_parameters(dynamic_parameters(robot))
     time_constants = None if servo == "ideal" else robot.gravity_time_constants
     gravity = GravityModel.create(reg, a, robot.offset, time_constants)
