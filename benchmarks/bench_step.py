@@ -66,7 +66,9 @@ def bench_robot(name: str) -> list[dict[str, object]]:
             }
         )
 
-    ctrl = ForceFreeController(robot.servo, est.friction, est.gravity, cf=1.0, cd=0.5, cg=0.2)
+    ctrl = ForceFreeController(
+        robot.servo, est.friction, est.gravity, cf=1.0, cd=0.5, cg=0.2, law="paper"
+    )
     row(
         "controller step (paper law)",
         lambda: ctrl.step(q, dq, mon),

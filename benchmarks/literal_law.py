@@ -27,7 +27,7 @@ def travel_ratios(robot: ffn.Robot, cf: float, cd: float, **kw: object) -> tuple
     period = float(kw.get("controller_period_s", 1e-3))  # type: ignore[arg-type]
     timing = {k: v for k, v in kw.items() if k in ("controller_period_s", "servo_period_s")}
     common = {"cf": cf, "cd": cd, "cg": 0.0, "duration_s": 0.6, "force": demo_push(robot)}
-    real = run_forcefree(robot, **common, **kw)  # type: ignore[arg-type]
+    real = run_forcefree(robot, **common, **kw, law="paper")  # type: ignore[arg-type]
     ideal = run_ideal(robot, **common, **timing)  # type: ignore[arg-type]
     cells = []
     for t in TIMES_S:
@@ -52,7 +52,9 @@ def rest_table(duration_s: float = 3.0) -> None:
         robot = ffn.load_robot(name)
         for servo in ("ppi", "ideal"):
             for cf, cd, cg in ((1.0, 0.0, 0.0), (1.0, 0.5, 0.0), (1.0, 1.0, 0.0)):
-                run = run_forcefree(robot, cf=cf, cd=cd, cg=cg, duration_s=duration_s, servo=servo)
+                run = run_forcefree(
+                    robot, cf=cf, cd=cd, cg=cg, duration_s=duration_s, servo=servo, law="paper"
+                )
                 drift = 1e3 * np.linalg.norm(run.tip - run.tip[0], axis=1).max()
                 status = "yes" if run.stable else f"no, trips at {run.trip_time_s:.2f} s"
                 print(f"| {name} | {servo} | ({cf:g}, {cd:g}, {cg:g}) | {drift:.2g} | {status} |")

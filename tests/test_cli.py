@@ -31,6 +31,35 @@ def test_demo_writes_the_json_schema_and_the_plots(tmp_path, capsys):
     assert len(list(out.glob("*.png"))) == 3
     table = capsys.readouterr().out
     assert "nrmse" in table and "mk3s" in table
+    # by default the demo runs on an identification of the arm, with the exact estimates
+    # beside it (issue 3, item 6)
+    assert doc["estimates"].startswith("identified")
+    for case in doc["cases"]:
+        assert set(case["exact"]) == {"nrmse", "max_tip_error_mm", "stable"}
+
+
+def test_identify_writes_the_report_schema_and_a_model_the_demo_loads(tmp_path, capsys):
+    model, report = tmp_path / "m.json", tmp_path / "r.json"
+    assert main(["identify", "mk3s", "--out", str(model), "--json", str(report)]) == 0
+    doc = json.loads(report.read_text())
+    assert doc["robot"] == "mk3s"
+    for part in (doc, doc["truth"]):
+        assert len(part["friction"]["viscous"]) == len(part["friction"]["coulomb"]) == 2
+        g = part["gravity"]
+        assert len(g["a"]) == len(g["b"]) == len(g["time_constants"]) == 2
+        assert isinstance(g["condition_number"], float)
+        assert isinstance(g["heldout_residual_pct"], float)
+    capsys.readouterr()
+    path = tmp_path / "d.json"
+    assert main(["demo", "--model", str(model), "--no-plots", "--json", str(path)]) == 0
+    assert str(model) in json.loads(path.read_text())["estimates"]
+
+
+def test_identify_refuses_negative_noise_and_demo_refuses_two_estimate_sources(tmp_path, capsys):
+    assert main(["identify", "mk3s", "--noise", "-1"]) == 2
+    assert "--noise must be >= 0" in capsys.readouterr().err
+    assert main(["demo", "--exact", "--model", str(tmp_path / "m.json"), "--no-plots"]) == 2
+    assert "exclude each other" in capsys.readouterr().err
 
 
 def test_demo_on_another_robot_and_servo(tmp_path):
@@ -44,6 +73,7 @@ def test_demo_on_another_robot_and_servo(tmp_path):
             "ideal",
             "--law",
             "paper-eq8",
+            "--exact",
             "--no-plots",
             "--json",
             str(path),
@@ -56,7 +86,7 @@ def test_demo_on_another_robot_and_servo(tmp_path):
 
 
 def test_unknown_robot_is_a_clear_error(capsys):
-    assert main(["demo", "--robot", "ur55", "--no-plots"]) == 2
+    assert main(["demo", "--robot", "ur55", "--no-plots", "--exact"]) == 2
     err = capsys.readouterr().err
     assert "unknown robot 'ur55'" in err and "mk3s" in err
 

@@ -21,7 +21,7 @@ def estimates(mk3s):
 
 
 def _controller(robot, est, **kw):
-    args = {"cf": 1.0, "cd": 0.0, "cg": 0.0} | kw
+    args = {"cf": 1.0, "cd": 0.0, "cg": 0.0, "law": "paper"} | kw
     return ForceFreeController(robot.servo, est.friction, est.gravity, **args)
 
 
@@ -102,7 +102,7 @@ def test_non_finite_input_names_the_argument(mk3s, estimates, which):
 def test_estimates_with_another_joint_count_are_rejected(mk3s, kr6):
     est6 = true_estimates(kr6)
     with pytest.raises(ParameterError, match="friction estimate has 6 joints, the servo has 2"):
-        ForceFreeController(mk3s.servo, est6.friction, est6.gravity, cf=1, cd=0, cg=0)
+        ForceFreeController(mk3s.servo, est6.friction, est6.gravity, cf=1, cd=0, cg=0, law="paper")
 
 
 def _scramble(model, seed):
@@ -116,20 +116,23 @@ def _scramble(model, seed):
     return scrambled
 
 
+@pytest.mark.parametrize("law", ["paper", "faithful"])
 @pytest.mark.parametrize("name", ["mk3s", "kr6r900"])
-def test_commands_are_identical_when_the_urdf_inertias_are_scrambled(name):
-    """The law is model-free: only kinematics and the given estimates shape its commands."""
+def test_commands_are_identical_when_the_urdf_inertias_are_scrambled(name, law):
+    """The laws are model-free: only kinematics and the given estimates shape the commands."""
     robot = ffn.load_robot(name)
     est = true_estimates(robot)
     push = Push.create(robot.demo_push_n, (-1, 0, 0), 0.02, 0.02, 0.01, 0.02)
-    run = run_forcefree(robot, cf=1.0, cd=0.5, cg=0.2, duration_s=0.2, force=push)
+    cf = 1.0 if law == "paper" else 0.7  # the literal law diverges below cf of about 0.95
+    run = run_forcefree(robot, cf=cf, cd=0.5, cg=0.2, duration_s=0.2, force=push, law=law)
+    assert run.stable
     reg_scrambled = GravityRegressor.from_model(
         _scramble(robot.model, 7), assume_zero=robot.gravity_assume_zero
     )
     gravity_scrambled = GravityModel.create(
         reg_scrambled, est.gravity.a, est.gravity.b, est.gravity.time_constants
     )
-    kw = {"cf": 1.0, "cd": 0.5, "cg": 0.2}
+    kw = {"cf": cf, "cd": 0.5, "cg": 0.2, "law": law}
     original = ForceFreeController(robot.servo, est.friction, est.gravity, **kw)
     scrambled = ForceFreeController(robot.servo, est.friction, gravity_scrambled, **kw)
     a = np.array(

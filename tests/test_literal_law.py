@@ -33,6 +33,10 @@ TURNTABLE = """<?xml version="1.0"?>
 """
 D = 2.0  # N m s/rad, chosen: a decay time of a fraction of a second on J = 0.25 kg m^2
 PUSH = Push.create(20.0, (0.0, 1.0, 0.0), 0.02, 0.01, 0.01, 0.01)
+#: The analysis takes the monitor as the instantaneous servo torque, the torque of the
+#: controller period's last servo step; the default monitor averages over the period, which
+#: raises the P-PI decay rates by about 15 % (docs/servo.md).
+INSTANT = "last"
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +60,9 @@ def _decay_rate(run):
 
 @pytest.mark.parametrize(("cf", "cd"), [(1.0, 0.5), (2.0, 0.5), (1.0, 1.0), (4.0, 0.25)])
 def test_idealised_servo_decay_matches_the_loop_analysis(turntable, cf, cd):
-    run = run_forcefree(turntable, cf=cf, cd=cd, cg=0.0, duration_s=0.5, force=PUSH, servo="ideal")
+    run = run_forcefree(
+        turntable, cf=cf, cd=cd, cg=0.0, duration_s=0.5, force=PUSH, servo="ideal", law="paper"
+    )
     j = turntable.servo.ktau[0]
     assert _decay_rate(run) == pytest.approx(cf * cd * D / ((1 + cf) * j), rel=0.01)
 
@@ -64,7 +70,15 @@ def test_idealised_servo_decay_matches_the_loop_analysis(turntable, cf, cd):
 @pytest.mark.parametrize(("cf", "cd"), [(1.0, 0.0), (1.0, 1.0), (1.0, 0.5)])
 def test_ppi_servo_decay_matches_the_loop_analysis(turntable, cf, cd):
     run = run_forcefree(
-        _without_integral(turntable), cf=cf, cd=cd, cg=0.0, duration_s=0.5, force=PUSH, servo="ppi"
+        _without_integral(turntable),
+        cf=cf,
+        cd=cd,
+        cg=0.0,
+        duration_s=0.5,
+        force=PUSH,
+        servo="ppi",
+        monitor_sampling=INSTANT,
+        law="paper",
     )
     j = turntable.servo.ktau[0]
     assert _decay_rate(run) == pytest.approx((1 + cd) * D / ((1 + 1 / cf) * j), rel=0.03)
@@ -78,7 +92,7 @@ def test_ppi_servo_barely_scales_the_inertia(turntable, cf):
     (measured: 0.94 at cf = 2, 0.89 at cf = 4 of the cf = 1 travel; docs/servo.md)."""
     frictionless = dataclasses.replace(turntable, friction=FrictionModel.zero(1))
     kw = {"cd": 0.0, "cg": 0.0, "duration_s": 0.2, "force": PUSH}
-    real = run_forcefree(frictionless, cf=cf, **kw)
+    real = run_forcefree(frictionless, cf=cf, monitor_sampling=INSTANT, **kw, law="paper")
     ideal_cf1 = run_ideal(frictionless, cf=1.0, **kw)
     travel = (real.q[-1, 0] - real.q[0, 0]) / (ideal_cf1.q[-1, 0] - ideal_cf1.q[0, 0])
     if cf == 1.0:
@@ -91,6 +105,15 @@ def test_ppi_integral_action_slows_the_braking(turntable):
     """With the integral action on, the servo slowly takes over friction: the decay after a
     push is slower than the fixed point without it predicts (measured 2.6 /s against 4.0 /s
     at (1, 0, 0))."""
-    run = run_forcefree(turntable, cf=1.0, cd=0.0, cg=0.0, duration_s=0.5, force=PUSH)
+    run = run_forcefree(
+        turntable,
+        cf=1.0,
+        cd=0.0,
+        cg=0.0,
+        duration_s=0.5,
+        force=PUSH,
+        monitor_sampling=INSTANT,
+        law="paper",
+    )
     predicted = D / (2.0 * turntable.servo.ktau[0])
     assert 0.5 * predicted < _decay_rate(run) < 0.8 * predicted

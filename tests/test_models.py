@@ -45,14 +45,17 @@ def test_servo_gains_validation_names_the_value():
 
 @given(
     kp=st.floats(5, 60),
-    kv=st.floats(50, 400),
+    kv_over_kp=st.floats(4.0, 16.0),
     ratio=st.floats(3.0, 100.0),
+    damping=st.floats(0.0, 20.0),
 )
 @settings(max_examples=60, deadline=None)
-def test_integral_time_gives_the_requested_slow_time_constant(kp, kv, ratio):
-    t = ratio / kp  # the integrator is the slow mode, well below the position loop
-    ti = integral_time_for_time_constant(kp, kv, t)
-    assert slow_time_constant(kp, kv, ti) == pytest.approx(t, rel=1e-7)
+def test_integral_time_gives_the_requested_slow_time_constant(kp, kv_over_kp, ratio, damping):
+    # a cascade tuned the usual way: the velocity loop at least 4x faster than the position
+    # loop, the integrator the slow mode well below both
+    kv, t = kv_over_kp * kp, ratio / kp
+    ti = integral_time_for_time_constant(kp, kv, t, damping)
+    assert slow_time_constant(kp, kv, ti, damping) == pytest.approx(t, rel=1e-7)
 
 
 def test_integral_time_rejects_a_time_constant_faster_than_the_position_loop():
@@ -61,9 +64,37 @@ def test_integral_time_rejects_a_time_constant_faster_than_the_position_loop():
 
 
 def test_mk3s_integral_times_give_the_papers_time_constants(mk3s):
-    np.testing.assert_allclose(
-        slow_time_constant(mk3s.servo.kp, mk3s.servo.kv, mk3s.servo.ti), [0.6, 0.5], rtol=1e-9
+    damping = mk3s.friction.slope_at_rest / mk3s.servo.ktau
+    s = mk3s.servo
+    np.testing.assert_allclose(slow_time_constant(s.kp, s.kv, s.ti, damping), [0.6, 0.5])
+    np.testing.assert_allclose(mk3s.gravity_time_constants, [0.6, 0.5], rtol=1e-9)
+
+
+def test_mk3s_coupled_linear_loop_has_the_papers_time_constants(mk3s):
+    """Independent check: eigenvalues of the whole linearised arm (H, gravity, friction)."""
+    model, data, q, n = mk3s.model, mk3s.model.createData(), mk3s.home, 2
+    h = pin.crba(model, data, q)
+    h = np.triu(h) + np.triu(h, 1).T
+    eps = 1e-6
+    g = np.column_stack(
+        [
+            (
+                pin.computeGeneralizedGravity(model, data, q + eps * e)
+                - pin.computeGeneralizedGravity(model, data, q - eps * e)
+            )
+            / (2 * eps)
+            for e in np.eye(n)
+        ]
     )
+    s = mk3s.servo
+    k, kp, inv_ti = np.diag(s.ktau * s.kv), np.diag(s.kp), np.diag(1 / s.ti)
+    b = np.diag(mk3s.friction.slope_at_rest)
+    hi, z, i = np.linalg.inv(h), np.zeros((n, n)), np.eye(n)
+    a = np.block(
+        [[z, i, z], [hi @ (-k @ kp - g), hi @ (-k - b), hi @ k], [-inv_ti @ kp, -inv_ti, z]]
+    )
+    slow = sorted(-1.0 / np.linalg.eigvals(a).real)[-2:]
+    np.testing.assert_allclose(slow, [0.5, 0.6], rtol=3e-3)
 
 
 @pytest.mark.parametrize("name", ffn.registry_names())

@@ -38,8 +38,9 @@ def test_panda_fingers_are_locked():
 
 
 def test_example_robot_data_name_and_urdf_path_load_with_generic_defaults(tmp_path):
-    ur10 = ffn.load_robot("ur10")
-    assert ur10.nq == 6 and "generic" in ur10.description
+    ur3 = ffn.load_robot("ur3")  # an example-robot-data arm outside the registry
+    assert "ur3" not in ffn.registry_names()
+    assert ur3.nq == 6 and "generic" in ur3.description
     robot = ffn.load_robot(ffn.robot.registry_path() / "mk3s" / "mk3s.urdf")
     assert robot.nq == 2 and robot.tip_frame == "tip"
 

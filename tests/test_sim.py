@@ -62,7 +62,7 @@ def test_plant_integrator_converges_to_an_adaptive_runge_kutta_solution(mk3s):
 def test_eq8_recovers_the_external_torque_under_the_ideal_servo(mk3s):
     """-(tau_s - tau_d - tau_g - (H qdd + h)) = tau_f, evaluated with the true model."""
     push = Push.create(80.0, (-1.0, 0.3, 0.5), 0.0, 0.02, 0.1, 0.02)
-    arm = SimulatedArm(mk3s, servo="ideal", force=push)
+    arm = SimulatedArm(mk3s, servo="ideal", force=push, monitor_sampling="last")
     rng = np.random.default_rng(0)
     plant, data = arm.plant, mk3s.model.createData()
     for _ in range(30):
@@ -156,7 +156,14 @@ def test_at_one_millisecond_the_only_residual_is_the_held_reference(mk3s, case):
 @pytest.mark.parametrize("servo", ["ideal", "ppi"])
 def test_literal_law_diverges_for_cf_below_one(mk3s, servo):
     run = run_forcefree(
-        mk3s, cf=0.5, cd=0.0, cg=0.0, duration_s=0.6, force=demo_push(mk3s), servo=servo
+        mk3s,
+        cf=0.5,
+        cd=0.0,
+        cg=0.0,
+        duration_s=0.6,
+        force=demo_push(mk3s),
+        servo=servo,
+        law="paper",
     )
     assert not run.stable
     assert run.trip_time_s < 0.2
@@ -167,7 +174,7 @@ def test_literal_law_feels_inertia_one_plus_cf_under_the_ideal_servo(mk3s, cf):
     """Its own P part counted as external torque: P_k = (tau_f - P_(k-1)) / cf settles at
     tau_f / (1 + cf), so the arm moves cf / (1 + cf) as far as eq. (6) (half at cf = 1)."""
     kw = {"cf": cf, "cd": 0.0, "cg": 0.0, "duration_s": 0.6, "force": demo_push(mk3s)}
-    real = run_forcefree(mk3s, servo="ideal", **kw)
+    real = run_forcefree(mk3s, servo="ideal", **kw, law="paper")
     ideal = run_ideal(mk3s, **kw)
     assert real.stable
     # joint 1, which the push mostly moves; joint 2 drifts from the ratio (0.48 at cf = 1)
@@ -178,7 +185,7 @@ def test_literal_law_feels_inertia_one_plus_cf_under_the_ideal_servo(mk3s, cf):
 
 def test_literal_law_moves_half_as_far_at_cf_one_just_after_the_push(mk3s):
     kw = {"cf": 1.0, "cd": 0.0, "cg": 0.0, "duration_s": 0.2, "force": demo_push(mk3s)}
-    real = run_forcefree(mk3s, servo="ideal", **kw)
+    real = run_forcefree(mk3s, servo="ideal", **kw, law="paper")
     ideal = run_ideal(mk3s, **kw)
     travel = (real.q[-1] - real.q[0]) / (ideal.q[-1] - ideal.q[0])
     np.testing.assert_allclose(travel, 0.5, atol=0.02)
@@ -186,7 +193,7 @@ def test_literal_law_moves_half_as_far_at_cf_one_just_after_the_push(mk3s):
 
 def test_literal_law_on_the_ppi_servo_falls_short_of_eq6_at_cf_one(mk3s):
     kw = {"cf": 1.0, "cd": 0.0, "cg": 0.0, "duration_s": 0.6, "force": demo_push(mk3s)}
-    real = run_forcefree(mk3s, servo="ppi", **kw)
+    real = run_forcefree(mk3s, servo="ppi", **kw, law="paper")
     ideal = run_ideal(mk3s, **kw)
     assert real.stable
     travel = np.abs(real.q[-1] - real.q[0]).max() / np.abs(ideal.q[-1] - ideal.q[0]).max()
@@ -195,6 +202,6 @@ def test_literal_law_on_the_ppi_servo_falls_short_of_eq6_at_cf_one(mk3s):
 
 def test_tip_is_recorded_at_the_tip_when_the_push_acts_elsewhere(mk3s):
     push = Push.create(50.0, (-1.0, 0.0, 0.0), 0.0, 0.01, 0.01, 0.01, frame="link2")
-    run = run_forcefree(mk3s, cf=1.0, cd=0.5, cg=0.0, duration_s=0.1, force=push)
+    run = run_forcefree(mk3s, cf=1.0, cd=0.5, cg=0.0, duration_s=0.1, force=push, law="paper")
     np.testing.assert_allclose(run.tip[-1], mk3s.frame_position(run.q[-1]), atol=1e-12)
     assert np.linalg.norm(run.tip[-1] - run.tip[0]) > 1e-4  # a push at the elbow moves the arm

@@ -11,6 +11,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ffn.control.forcefree import DEFAULT_LAW
 from ffn.metrics import max_tip_error_mm, nrmse, peak_tip_displacement_mm
 from ffn.robot import Robot
@@ -31,6 +33,9 @@ __all__ = [
     "demo_push",
     "run_demo",
 ]
+
+#: A per-step callback of run_forcefree: (time [s], q [rad], force [N]).
+StepCallback = Callable[[float, np.ndarray, np.ndarray], None]
 
 #: (cf, cd, cg) of the paper's Fig. 6 (section 3.3).
 PAPER_CASES: tuple[tuple[float, float, float], ...] = (
@@ -70,6 +75,7 @@ class CaseResult:
     max_tip_error_mm: float
     peak_tip_displacement_mm: float
     ideal_peak_tip_displacement_mm: float
+    exact: CaseResult | None = None
 
     @property
     def stable(self) -> bool:
@@ -89,6 +95,15 @@ class CaseResult:
             "stable": self.stable,
             "trip_time_s": self.realised.trip_time_s,
             "trip_reason": self.realised.trip_reason,
+            **({} if self.exact is None else {"exact": self.exact.fidelity()}),
+        }
+
+    def fidelity(self) -> dict[str, object]:
+        """The fidelity figures alone (for the same case run on other estimates)."""
+        return {
+            "nrmse": _finite(self.nrmse),
+            "max_tip_error_mm": _finite(self.max_tip_error_mm),
+            "stable": self.stable,
         }
 
 
@@ -130,8 +145,17 @@ def run_demo(
     controller_period_s: float = DEFAULT_CONTROLLER_PERIOD_S,
     servo_period_s: float = DEFAULT_SERVO_PERIOD_S,
     progress: Callable[[int, int, CaseResult], None] | None = None,
+    estimates_label: str | None = None,
+    compare_exact: bool = False,
+    follow: Callable[[int, Trajectory], StepCallback | None] | None = None,
 ) -> DemoResult:
-    """Run the section 3.3 experiment on ``robot``; exact estimates unless given."""
+    """Run the section 3.3 experiment on ``robot``; exact estimates unless given.
+
+    With ``compare_exact`` (and given estimates) each case also runs on the exact estimates,
+    so that the cost of identification error shows beside it (``CaseResult.exact``).
+    ``follow(i, ideal)``, if given, returns a per-step callback for case ``i``'s run (a live
+    viewer's), given that case's ideal eq. (6) motion.
+    """
     push = demo_push(robot)
     results = []
     for i, (cf, cd, cg) in enumerate(cases):
@@ -144,22 +168,38 @@ def run_demo(
             "controller_period_s": controller_period_s,
             "servo_period_s": servo_period_s,
         }
-        real = run_forcefree(robot, servo=servo, law=law, estimates=estimates, **common)
         ideal = run_ideal(robot, **common)
-        case = CaseResult(
-            cf,
-            cd,
-            cg,
-            real,
-            ideal,
-            nrmse(real, ideal),
-            max_tip_error_mm(real, ideal),
-            peak_tip_displacement_mm(real),
-            peak_tip_displacement_mm(ideal),
-        )
+
+        run = {"servo": servo, "law": law, **common}
+        exact_case = None
+        if compare_exact and estimates is not None:
+            exact_case = _case(robot, ideal, None, run, None)
+        callback = None if follow is None else follow(i, ideal)
+        case = _case(robot, ideal, estimates, {**run, "step_callback": callback}, exact_case)
         results.append(case)
         if progress is not None:
             progress(i + 1, len(cases), case)
-    return DemoResult(
-        robot.name, servo, law, "exact" if estimates is None else "given", push, results
+    label = estimates_label or ("exact" if estimates is None else "given")
+    return DemoResult(robot.name, servo, law, label, push, results)
+
+
+def _case(
+    robot: Robot,
+    ideal: Trajectory,
+    estimates: Estimates | None,
+    run: dict[str, Any],
+    exact: CaseResult | None,
+) -> CaseResult:
+    real = run_forcefree(robot, estimates=estimates, **run)
+    return CaseResult(
+        run["cf"],
+        run["cd"],
+        run["cg"],
+        real,
+        ideal,
+        nrmse(real, ideal),
+        max_tip_error_mm(real, ideal),
+        peak_tip_displacement_mm(real),
+        peak_tip_displacement_mm(ideal),
+        exact,
     )

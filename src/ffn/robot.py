@@ -22,7 +22,7 @@ from ffn._validate import frozen, vector
 from ffn.errors import ConfigurationError, ParameterError, RobotNotFoundError
 from ffn.models.friction import FrictionModel
 from ffn.models.gravity import GravityRegressor
-from ffn.models.servo import ServoGains, integral_time_for_time_constant
+from ffn.models.servo import ServoGains, integral_time_for_time_constant, slow_time_constant
 
 __all__ = ["Robot", "load_robot", "registry_names", "registry_path"]
 
@@ -45,7 +45,9 @@ class Robot:
         servo: the servo's gains (what the controller may know).
         friction: the true friction of the simulated arm [N·m, N·m·s/rad].
         offset: the true constant torque offset b of eq. (10) [N·m].
-        gravity_time_constants: slow servo time constant T of eq. (11) per joint [s].
+        gravity_time_constants: the true slow time constant T of eq. (11) per joint [s]: the
+            slowest root of the joint's linear closed loop (servo, nominal inertia, friction
+            at rest), as the simulated arm has it.
         description: one line for people.
         visual_model: Pinocchio visual geometry, when the URDF has one.
         urdf_path: the URDF file the model was built from.
@@ -317,8 +319,6 @@ def _load_registry(path: Path) -> Robot:
             ktau = _nominal_inertia(model, home)
         else:
             ktau = vector("Ktau", srv["ktau"], n, positive=True) * srv_scale
-        ti = integral_time_for_time_constant(kp, kv, time_constants)
-        servo = ServoGains.create(kp, kv, ktau, ti, monitor, n)
         tru = _table(doc, "truth", path)
         tru_scale = _units_scale(tru, monitor, path, "truth")
         friction = FrictionModel.create(
@@ -326,6 +326,8 @@ def _load_registry(path: Path) -> Robot:
             vector("coulomb", tru["coulomb"], n, nonnegative=True) * tru_scale,
             n,
         )
+        ti, time_constants = _integral_times(kp, kv, ktau, time_constants, friction)
+        servo = ServoGains.create(kp, kv, ktau, ti, monitor, n)
         offset = vector("offset", tru.get("offset", np.zeros(n)), n) * tru_scale
     except KeyError as err:
         raise ConfigurationError(f"{path}: missing key {err}") from err
@@ -352,6 +354,27 @@ def _load_registry(path: Path) -> Robot:
         demo_push_n=float(doc.get("demo", {}).get("push_peak_n", 100.0)),
         gravity_assume_zero=_assume_zero(doc, path),
     )
+
+
+def _integral_times(
+    kp: np.ndarray, kv: np.ndarray, ktau: np.ndarray, wanted: np.ndarray, friction: FrictionModel
+) -> tuple[np.ndarray, np.ndarray]:
+    """Integral times Ti and the true slow time constants T they give, per joint.
+
+    Ti is chosen so that the joint's linear closed loop, its friction at rest included, has
+    the wanted T (the servo is tuned on the arm it drives). Where friction alone makes the
+    loop slower than the wanted T (a light joint whose smoothed Coulomb term dominates), no
+    Ti can; that joint keeps the Ti of the friction-free loop, and its true T is what the
+    loop with friction then has.
+    """
+    damping = friction.slope_at_rest / ktau
+    ti = np.empty_like(wanted)
+    for j in range(wanted.shape[0]):
+        try:
+            ti[j] = integral_time_for_time_constant(kp[j], kv[j], wanted[j], damping[j])
+        except ParameterError:
+            ti[j] = integral_time_for_time_constant(kp[j], kv[j], wanted[j])
+    return ti, frozen(slow_time_constant(kp, kv, ti, damping))
 
 
 def _assume_zero(doc: dict[str, Any], path: Path) -> tuple[str, ...]:

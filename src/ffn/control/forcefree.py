@@ -12,8 +12,10 @@ from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from ffn._validate import scalar
+from ffn.control.faithful import FAITHFUL_LAWS, FaithfulLaw
 from ffn.errors import ConfigurationError, ParameterError
 from ffn.models.friction import FrictionModel
 from ffn.models.gravity import GravityModel, GravityTransient
@@ -28,11 +30,19 @@ LAWS: dict[str, str] = {
         "eq. (7) with the exact external torque of eq. (8) from the simulator "
         "(an oracle: not realisable on a real arm, for checking the law's algebra)"
     ),
+    **FAITHFUL_LAWS,
 }
+
+#: Laws that need the robot's Pinocchio model (``model=``): model-based, for comparison only.
+MODEL_BASED_LAWS = frozenset({"faithful-model"})
+
+#: The servo period [s] the faithful laws assume when none is given: 0.25 ms, the
+#: simulator's default (ffn.sim.loop.DEFAULT_SERVO_PERIOD_S, shared/DESIGN.md).
+DEFAULT_SERVO_PERIOD_S = 2.5e-4
 
 
 #: The law used when none is named: the best model-free one measured so far.
-DEFAULT_LAW = "paper"
+DEFAULT_LAW = "faithful"
 
 
 class ForceFreeController:
@@ -49,6 +59,12 @@ class ForceFreeController:
         law: a name from :data:`LAWS`.
         external_torque: for ``law="paper-eq8"`` only, a callable returning the exact
             external joint torque [N·m] now (the simulator's eq. (8)).
+        servo_period_s: the servo's own period [s], used by the faithful laws (which
+            predict the servo over a held period).
+        model: for the model-based laws (:data:`MODEL_BASED_LAWS`) only, the robot's
+            Pinocchio model.
+        monitor_sampling: for the faithful laws, what a monitor reading holds: ``"mean"``
+            (the servo torque over the last period) or ``"last"`` (its last servo sample).
 
     """
 
@@ -64,21 +80,42 @@ class ForceFreeController:
         period_s: float = 1e-3,
         law: str = DEFAULT_LAW,
         external_torque: Callable[[], np.ndarray] | None = None,
+        servo_period_s: float = DEFAULT_SERVO_PERIOD_S,
+        model: pin.Model | None = None,
+        monitor_sampling: str = "mean",
     ) -> None:
         self.cf = scalar("cf", cf, positive=True)
         self.cd = scalar("cd", cd, nonnegative=True)
         self.cg = scalar("cg", cg, nonnegative=True)
         self.period_s = scalar("period_s", period_s, positive=True)
         if law not in LAWS:
-            raise ParameterError(f"unknown law {law!r}; known: {', '.join(sorted(LAWS))}")
+            raise ParameterError(f"unknown law {law!r}; known: {', '.join(LAWS)}")
         n = servo.n
         for what, m in (("friction", friction.n), ("gravity", gravity.regressor.nq)):
             if m != n:
                 raise ParameterError(f"{what} estimate has {m} joints, the servo has {n}")
         if law == "paper-eq8" and external_torque is None:
             raise ConfigurationError("law 'paper-eq8' needs external_torque (a simulator oracle)")
+        if law in MODEL_BASED_LAWS and model is None:
+            raise ConfigurationError(f"law {law!r} needs model= (the robot's Pinocchio model)")
         self.law = law
         self.n = n
+        self._faithful = (
+            FaithfulLaw(
+                servo,
+                friction,
+                gravity,
+                cf=self.cf,
+                cd=self.cd,
+                cg=self.cg,
+                period_s=self.period_s,
+                servo_period_s=servo_period_s,
+                model=model if law in MODEL_BASED_LAWS else None,
+                monitor_sampling=monitor_sampling,
+            )
+            if law in FAITHFUL_LAWS
+            else None
+        )
         self.servo = servo
         self.friction = friction
         self.gravity = gravity
@@ -99,6 +136,8 @@ class ForceFreeController:
         """Forget the state (the gravity transient restarts settled at the next posture)."""
         if self._transient is not None:
             self._transient.reset()
+        if self._faithful is not None:
+            self._faithful.reset()
 
     def step(self, q: npt.ArrayLike, dq: npt.ArrayLike, tau_monitor: npt.ArrayLike) -> np.ndarray:
         """One controller period: the position reference qd [rad] from the measurements.
@@ -112,6 +151,12 @@ class ForceFreeController:
         q = self._check("q", q)
         dq = self._check("dq", dq)
         tau_monitor = self._check("tau_monitor", tau_monitor)
+        if self._faithful is not None:
+            try:
+                return self._faithful.step(q, dq, self.servo.monitor_scale * tau_monitor)
+            except ParameterError:
+                self._raise_non_finite(q, dq, tau_monitor)
+                raise
         tau_d = self.friction.torque(dq)  # eq. (3)
         g = self.gravity.torque(q)  # eq. (10)
         tau_g = g if self._transient is None else self._transient.update(g)  # eq. (11)

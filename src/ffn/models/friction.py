@@ -65,6 +65,16 @@ class FrictionModel:
         """Number of joints."""
         return int(self.viscous.shape[0])
 
+    @property
+    def slope_at_rest(self) -> np.ndarray:
+        """Slope d tau_d / d dq at dq = 0 [N·m·s/rad]: D plus mu / band of the smooth sign.
+
+        What a creeping joint feels: the servo's slow transient of eq. (11) runs at speeds
+        far inside the band, where the smoothed Coulomb term acts as a viscous one.
+        """
+        inv_band: float = self._inv_band  # type: ignore[attr-defined]
+        return np.asarray(self.viscous + self.coulomb * inv_band)
+
     def __post_init__(self) -> None:
         inv_band = 0.0 if self.sign_band == 0.0 else 1.0 / self.sign_band
         object.__setattr__(self, "_inv_band", inv_band)

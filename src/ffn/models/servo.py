@@ -62,36 +62,49 @@ class ServoGains:
         return int(self.kp.shape[0])
 
 
-def _cubic(kp: float, kv: float, ti: float) -> np.ndarray:
-    # Closed loop of one joint whose inertia equals Ktau:
-    # s^3 + Kv s^2 + Kv (Kp + 1/Ti) s + Kv Kp / Ti = 0.
-    return np.array([1.0, kv, kv * (kp + 1.0 / ti), kv * kp / ti])
+def _cubic(kp: float, kv: float, ti: float, beta: float) -> np.ndarray:
+    # Closed loop of one joint whose inertia equals Ktau, with damping beta = B / Ktau:
+    # s^3 + (Kv + beta) s^2 + Kv (Kp + 1/Ti) s + Kv Kp / Ti = 0.
+    return np.array([1.0, kv + beta, kv * (kp + 1.0 / ti), kv * kp / ti])
 
 
-def slow_time_constant(kp: npt.ArrayLike, kv: npt.ArrayLike, ti: npt.ArrayLike) -> np.ndarray:
+def slow_time_constant(
+    kp: npt.ArrayLike, kv: npt.ArrayLike, ti: npt.ArrayLike, damping: npt.ArrayLike = 0.0
+) -> np.ndarray:
     """Slowest closed-loop time constant [s] of the P-PI loop, per joint, from its linear model.
 
-    The joint is taken as a rigid inertia equal to Ktau; the result is -1/s of the real root of
-    the characteristic cubic closest to zero. This is the T of eq. (11).
+    The joint is taken as a rigid inertia equal to Ktau with viscous damping ``damping`` =
+    B / Ktau [1/s] (the joint friction's slope at rest over the nominal inertia); the result
+    is -1/s of the root of the characteristic cubic closest to zero. This is the T of
+    eq. (11). Where heavy damping makes the slow roots a complex pair, T is -1/Re(s) of
+    that pair.
     """
-    kp_, kv_, ti_ = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (kp, kv, ti)))
+    kp_, kv_, ti_, b_ = np.broadcast_arrays(
+        *(np.asarray(x, dtype=float) for x in (kp, kv, ti, damping))
+    )
     out = np.empty(kp_.shape)
-    for i, (p, v, t) in enumerate(zip(kp_.ravel(), kv_.ravel(), ti_.ravel(), strict=True)):
-        roots = np.roots(_cubic(p, v, t))
-        real = roots[np.abs(roots.imag) < 1e-9 * np.abs(roots).max()].real
-        out.flat[i] = -1.0 / real.max()
+    for i, (p, v, t, b) in enumerate(
+        zip(kp_.ravel(), kv_.ravel(), ti_.ravel(), b_.ravel(), strict=True)
+    ):
+        roots = np.roots(_cubic(p, v, t, b))
+        # the slowest decay: a real root, or a complex pair where friction dominates
+        out.flat[i] = -1.0 / roots.real.max()
     return out
 
 
 def integral_time_for_time_constant(
-    kp: npt.ArrayLike, kv: npt.ArrayLike, time_constant: npt.ArrayLike
+    kp: npt.ArrayLike,
+    kv: npt.ArrayLike,
+    time_constant: npt.ArrayLike,
+    damping: npt.ArrayLike = 0.0,
 ) -> np.ndarray:
     """Integral time Ti [s] that gives the P-PI loop the slow time constant T [s] of eq. (11).
 
-    Puts s = -1/T into the characteristic cubic, which is linear in 1/Ti.
+    Puts s = -1/T into the characteristic cubic of :func:`slow_time_constant` (with the same
+    ``damping`` = B / Ktau [1/s]), which is linear in 1/Ti.
     """
-    kp_, kv_, tc = np.broadcast_arrays(
-        *(np.asarray(x, dtype=float) for x in (kp, kv, time_constant))
+    kp_, kv_, tc, b_ = np.broadcast_arrays(
+        *(np.asarray(x, dtype=float) for x in (kp, kv, time_constant, damping))
     )
     if np.any(tc <= 0) or np.any(kp_ <= 0) or np.any(kv_ <= 0):
         raise ParameterError(
@@ -102,9 +115,9 @@ def integral_time_for_time_constant(
         raise ParameterError(
             f"no integral time gives T={tc.tolist()} s with Kp={kp_.tolist()}: T must exceed 1/Kp"
         )
-    inv_ti = -(s**3 + kv_ * s**2 + kv_ * kp_ * s) / (kv_ * (s + kp_))
+    inv_ti = -(s**3 + (kv_ + b_) * s**2 + kv_ * kp_ * s) / (kv_ * (s + kp_))
     ti = 1.0 / inv_ti
-    if np.any(inv_ti <= 0) or not np.allclose(slow_time_constant(kp_, kv_, ti), tc, rtol=1e-6):
+    if np.any(inv_ti <= 0) or not np.allclose(slow_time_constant(kp_, kv_, ti, b_), tc, rtol=1e-6):
         raise ParameterError(
             f"T={tc.tolist()} s is not the slowest mode for any integral time with "
             f"Kp={kp_.tolist()}, Kv={kv_.tolist()}: choose T well above 1/Kp"

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from ffn._validate import scalar
-from ffn.control.forcefree import DEFAULT_LAW, ForceFreeController
+from ffn.control.forcefree import DEFAULT_LAW, MODEL_BASED_LAWS, ForceFreeController
 from ffn.errors import ParameterError
 from ffn.robot import Robot
 from ffn.sim.forces import Push
@@ -34,6 +35,8 @@ DEFAULT_SERVO_PERIOD_S = 2.5e-4
 #: Controller period [s]: 1 ms, the fastest reference update industrial controllers expose
 #: (shared/DESIGN.md, 1-4 ms).
 DEFAULT_CONTROLLER_PERIOD_S = 1e-3
+#: What a monitor reading holds (SimulatedArm's ``monitor_sampling``).
+MONITOR_SAMPLING = ("mean", "last")
 #: Following-error trip [rad]: an industrial controller stops the arm when |qd - q| exceeds
 #: a limit. Chosen: 0.5 rad, far above any faithful forcefree motion (the law's qd - q is
 #: of order 0.01 rad) and reached within a few periods by a diverging loop.
@@ -83,6 +86,12 @@ class SimulatedArm:
         monitor_noise: standard deviation of the monitor noise [monitor unit].
         monitor_filter_s: first-order filter time constant on the monitor [s].
         seed: noise seed.
+        monitor_sampling: what one monitor reading holds: ``"mean"``, the servo torque
+            averaged over the controller period (the default: a drive reports the torque it
+            applied since the last read), or ``"last"``, the torque of the period's last
+            servo step (an instantaneous sample of the P part's sawtooth while the held
+            reference lags a moving arm: it reads low by Ktau Kv Kp v x 1.5 servo periods,
+            which an identification would take for less viscous friction).
 
     """
 
@@ -97,6 +106,7 @@ class SimulatedArm:
         monitor_noise: float = 0.0,
         monitor_filter_s: float = 0.0,
         seed: int = 0,
+        monitor_sampling: str = "mean",
     ) -> None:
         if servo not in SERVOS:
             raise ParameterError(f"unknown servo {servo!r}; known: {', '.join(sorted(SERVOS))}")
@@ -107,6 +117,12 @@ class SimulatedArm:
             raise ParameterError(
                 f"controller period {tc} s must be a whole multiple of the servo period {ts} s"
             )
+        if monitor_sampling not in MONITOR_SAMPLING:
+            raise ParameterError(
+                f"unknown monitor_sampling {monitor_sampling!r}; known: "
+                f"{', '.join(MONITOR_SAMPLING)}"
+            )
+        self._mean_monitor = monitor_sampling == "mean"
         self.robot = robot
         self._period = tc
         self.servo_period_s = ts
@@ -158,13 +174,16 @@ class SimulatedArm:
         dt = self.servo_period_s
         plant, servo, qd = self.plant, self.servo, self._qd
         tau = np.zeros(self.robot.nq)
+        total = np.zeros(self.robot.nq)
         for i in range(self._substeps):
             t = self.time_s + i * dt
             tau_ext = self._external(t)
             tau = servo.torque(qd, plant.q, plant.v, tau_ext)
+            total += tau
             plant.step(tau, tau_ext, dt)
         self.time_s += self._period
-        self._reading = np.array(self.monitor.sample(tau))
+        applied = total / self._substeps if self._mean_monitor else tau
+        self._reading = np.array(self.monitor.sample(applied))
 
     # -- simulation only -------------------------------------------------------------
 
@@ -220,8 +239,14 @@ def run_forcefree(
     monitor_noise: float = 0.0,
     monitor_filter_s: float = 0.0,
     seed: int = 0,
+    step_callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+    monitor_sampling: str = "mean",
 ) -> Trajectory:
-    """Run the forcefree law on a simulated arm from rest at home, and record it."""
+    """Run the forcefree law on a simulated arm from rest at home, and record it.
+
+    ``step_callback(t, q, force)``, if given, sees each sample as it is recorded (time [s],
+    joint positions [rad], external force [N, world]); a live viewer uses it.
+    """
     arm = SimulatedArm(
         robot,
         servo=servo,
@@ -231,6 +256,7 @@ def run_forcefree(
         monitor_noise=monitor_noise,
         monitor_filter_s=monitor_filter_s,
         seed=seed,
+        monitor_sampling=monitor_sampling,
     )
     est = true_estimates(robot, servo=servo) if estimates is None else estimates
     controller = ForceFreeController(
@@ -243,6 +269,9 @@ def run_forcefree(
         period_s=controller_period_s,
         law=law,
         external_torque=arm.exact_external_torque if law == "paper-eq8" else None,
+        servo_period_s=servo_period_s,
+        model=robot.model if law in MODEL_BASED_LAWS else None,
+        monitor_sampling=monitor_sampling,
     )
     n_steps = round(scalar("duration_s", duration_s, positive=True) / controller_period_s) + 1
     n = robot.nq
@@ -257,6 +286,8 @@ def run_forcefree(
         mon = arm.read_torque_monitor()
         t[k], qs[k], dqs[k], mons[k] = arm.time_s, q, dq, mon
         forces[k] = arm.force_now()
+        if step_callback is not None:
+            step_callback(float(t[k]), qs[k], forces[k])
         if not (np.isfinite(q).all() and np.isfinite(dq).all()):
             qd = q
             reason = "non-finite state"

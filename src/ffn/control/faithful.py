@@ -1,0 +1,390 @@
+"""A faithful forcefree law for the P-PI servo: shape the servo's torque, period by period.
+
+The plant of eq. (1), per joint torque vector, is
+
+    H qdd + h = tau_s + tau_f - tau_d - tau_g,
+
+and eq. (6) asks for H qdd + h = tau_f / cf - cd tau_d - cg tau_g. Both hold together when
+the servo delivers
+
+    tau_s* = (1 - cd) tau_d + (1 - cg) tau_g + (1/cf - 1) tau_f.           (F1)
+
+For cf = 1 the last term vanishes and (F1) needs no model at all: the law's only job is to
+make the P-PI servo produce a chosen torque. It can, because it knows the servo: its gains
+Kp, Kv, Ktau, its integral time Ti, its period, and its own past references. Each controller
+period it
+
+1. measures what the last period did: its mean acceleration (dq - dq_prev) / T and the
+   servo's mean torque M over it, from the mean velocity and position its samples saw;
+2. corrects the difference between that M and what it aimed at (BIAS_GAIN);
+3. tracks the servo's integral state z, and re-anchors it slowly on the torque monitor
+   (the monitor reads the servo's own output, tau_s = Ktau Kv (Kp (qd - q) - dq + z));
+4. predicts how the servo torque will drift over the next held period as q, dq and z move,
+   with a local model of each joint whose inertia is the servo's own nominal inertia Ktau
+   (a servo gain), anchored on the acceleration just measured;
+5. chooses the reference qd whose predicted period-mean torque equals tau_s* of (F1), with
+   friction and gravity evaluated where they act over that period.
+
+For cf != 1, (F1) needs the external torque tau_f. The model-free estimate is the momentum
+balance with the servo's nominal inertia, tau_f_hat = Ktau qdd - M + tau_d + tau_g, whose
+error is (Ktau - H) qdd - h: exact inertia scaling is impossible without H. The law's loop
+through that estimate has the pole (1/cf - 1) (lambda - 1) for each eigenvalue lambda of
+Ktau H^-1, so the model-free law bounds 1/cf - 1 (:data:`MAX_MODEL_FREE_FORCE_GAIN`): the
+lightest inertia it realises is ``MODEL_FREE_MIN_CF`` in the directions where Ktau is
+right. ``law="faithful-model"`` uses Pinocchio's H(q) qdd + h(q, dq) of the robot model in
+the estimate instead (a model-based variant, for comparison). docs/faithful.md derives
+all of this and measures it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from ffn._validate import scalar
+from ffn.errors import ConfigurationError, ParameterError
+from ffn.models.friction import FrictionModel
+from ffn.models.gravity import GravityModel
+from ffn.models.servo import ServoGains
+
+__all__ = [
+    "BIAS_GAIN",
+    "FAITHFUL_LAWS",
+    "MAX_MODEL_FREE_FORCE_GAIN",
+    "MODEL_FREE_MIN_CF",
+    "MONITOR_SAMPLINGS",
+    "MONITOR_TIME_CONSTANT_S",
+    "FaithfulLaw",
+    "period_means",
+]
+
+#: The laws of this module, with one line each (registered in ffn.control.forcefree.LAWS).
+FAITHFUL_LAWS: dict[str, str] = {
+    "faithful": (
+        "model-free torque shaping of the P-PI servo (servo gains, Ti, monitor, friction, "
+        "gravity); exact for cf = 1, inertia scaled with the servo's nominal inertia Ktau"
+    ),
+    "faithful-model": (
+        "the faithful law with the external torque estimated through Pinocchio's H(q) and "
+        "h(q, dq) of the robot model (model-based, for comparison)"
+    ),
+}
+
+#: Largest gain 1/cf - 1 of the model-free law's external-torque feedback (F1). The loop's
+#: pole is (1/cf - 1) (lambda - 1) for each eigenvalue lambda of Ktau H^-1 (docs/faithful.md).
+#: Chosen: 1, so that the paper's lightest case cf = 0.5 is realised in full in the directions
+#: where Ktau is the arm's inertia, and the loop stays stable (|pole| < 1) for any cf as long
+#: as the servo's nominal inertia overestimates the arm's by less than a factor 2 in every
+#: direction (lambda < 2; the KR 6 at home has lambda 0.67 to 1.93, the MK3S 0.95 to 1.05).
+MAX_MODEL_FREE_FORCE_GAIN = 0.9
+#: Gain of the correction that makes the measured mean servo torque meet its target,
+#: per period. Chosen: 0.5 removes half of a steady realisation error each period (a
+#: time constant of 1.4 periods), fast against the motion, and halves any one-period
+#: error instead of echoing it, as a deadbeat gain of 1 would on a noisy measurement.
+BIAS_GAIN = 0.5
+
+#: Time constant [s] over which the monitor re-anchors the law's integral state. Chosen:
+#: 0.2 s averages the monitor's noise over 200 readings at 1 ms (50 at 4 ms), while the
+#: servo's integrator itself moves on the scale of Ti = 0.5 to 0.6 s (section 3.2's T).
+MONITOR_TIME_CONSTANT_S = 0.2
+#: What a monitor reading can hold: the servo torque averaged over the controller period, or
+#: the torque of the period's last servo sample (ffn.sim.loop.MONITOR_SAMPLING).
+MONITOR_SAMPLINGS = ("mean", "last")
+
+#: The lightest inertia factor the model-free law realises (from the gain bound above).
+MODEL_FREE_MIN_CF = 1.0 / (1.0 + MAX_MODEL_FREE_FORCE_GAIN)
+
+
+def period_means(
+    servo: ServoGains, period_s: float, servo_period_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Coefficients of the servo's means over one held controller period, per joint.
+
+    The local model of each joint: inertia Ktau (the servo's nominal inertia), a constant
+    rest torque r besides the servo's (Ktau qdd = tau_s + r), the servo of Fig. 1 sampled
+    every ``servo_period_s`` with the reference held, its velocity the backward difference
+    of its position samples. The means over the period's samples of the servo torque, the
+    following error e = qd - q, the velocity and the integral state are then linear in the
+    initial following error e0, velocity v0, integral state z0 and r:
+
+        mean = c[0] e0 + c[1] v0 + c[2] z0 + c[3] r.
+
+    Returns:
+        The coefficients c, shape (4, n) each, of the mean torque, following error,
+        velocity and integral state.
+
+    """
+    ratio = period_s / servo_period_s
+    steps = round(ratio)
+    if steps < 1 or abs(ratio - steps) > 1e-9:
+        raise ParameterError(
+            f"controller period {period_s} s must be a whole multiple of the servo period "
+            f"{servo_period_s} s"
+        )
+    n = servo.n
+    dt = servo_period_s
+    k = servo.ktau * servo.kv
+    # coefficient rows over the basis (e0, v0, z0, r)
+    e = np.zeros((4, n))
+    v = np.zeros((4, n))
+    z = np.zeros((4, n))
+    r = np.zeros((4, n))
+    e[0], v[1], z[2], r[3] = 1.0, 1.0, 1.0, 1.0
+    sums = [np.zeros((4, n)) for _ in range(4)]
+    for _ in range(steps):
+        e_v = servo.kp * e - v
+        tau = k * (e_v + z)
+        for total, value in zip(sums, (tau, e, v, z), strict=True):
+            total += value
+        z = z + (dt / servo.ti) * e_v
+        v = v + (dt / servo.ktau) * (tau + r)
+        e = e - dt * v
+    w, me, mv, mz = (total / steps for total in sums)
+    return w, me, mv, mz
+
+
+class FaithfulLaw:
+    """Torque shaping of the P-PI servo so that the arm follows eq. (6) (module docstring).
+
+    Args:
+        servo: the servo's gains, integral time and monitor unit.
+        friction: the friction estimate of eq. (3) [SI].
+        gravity: the gravity estimate of eq. (10) [SI] (its eq. (11) transient is not used:
+            the law accounts for the servo's integrator itself).
+        cf, cd, cg: the coefficients of eq. (6).
+        period_s: controller period [s].
+        servo_period_s: the servo's own period [s] (a servo parameter, like its gains).
+        model: for ``"faithful-model"`` only, the Pinocchio model whose H(q) and h(q, dq)
+            estimate the inertial torque.
+        monitor_sampling: what the monitor reports: ``"mean"``, the servo torque averaged
+            over the controller period, or ``"last"``, its last servo sample.
+
+    """
+
+    def __init__(
+        self,
+        servo: ServoGains,
+        friction: FrictionModel,
+        gravity: GravityModel,
+        *,
+        cf: float,
+        cd: float,
+        cg: float,
+        period_s: float,
+        servo_period_s: float,
+        model: pin.Model | None = None,
+        monitor_sampling: str = "mean",
+    ) -> None:
+        if monitor_sampling not in MONITOR_SAMPLINGS:
+            raise ParameterError(
+                f"unknown monitor_sampling {monitor_sampling!r}; known: "
+                f"{', '.join(MONITOR_SAMPLINGS)}"
+            )
+        self.monitor_sampling = monitor_sampling
+        self.servo = servo
+        self.friction = friction
+        self.gravity = gravity
+        self.cf = scalar("cf", cf, positive=True)
+        self.cd = scalar("cd", cd, nonnegative=True)
+        self.cg = scalar("cg", cg, nonnegative=True)
+        self.period_s = scalar("period_s", period_s, positive=True)
+        self.servo_period_s = scalar("servo_period_s", servo_period_s, positive=True)
+        if self.servo_period_s > self.period_s:
+            raise ParameterError(
+                f"servo_period_s must not exceed the controller period {self.period_s} s, "
+                f"got {self.servo_period_s}"
+            )
+        self._w, self._me, self._mv, self._mz = period_means(
+            servo, self.period_s, self.servo_period_s
+        )
+        self._inv_1_w_r = 1.0 / (1.0 + self._w[3])
+        self._steps = round(self.period_s / self.servo_period_s)
+        # mean over the servo's samples s = j / N, j = 0..N-1, of the cubic Hermite basis
+        # through (q0, T v0) at s = 0 and (q1, T v1) at s = 1
+        sj = np.arange(self._steps) / self._steps
+        self._hermite = (
+            float(np.mean(2 * sj**3 - 3 * sj**2 + 1)),
+            float(np.mean(sj**3 - 2 * sj**2 + sj)) * self.period_s,
+            float(np.mean(-2 * sj**3 + 3 * sj**2)),
+            float(np.mean(sj**3 - sj**2)) * self.period_s,
+        )
+        self.model_based = model is not None
+        force_gain = 1.0 / self.cf - 1.0
+        if model is None:
+            force_gain = min(force_gain, MAX_MODEL_FREE_FORCE_GAIN)
+            self._model0 = None
+            self._data0 = None
+        else:
+            if model.nv != servo.n:
+                raise ConfigurationError(
+                    f"the model has {model.nv} joints, the servo has {servo.n}"
+                )
+            self._model0 = pin.Model(model)
+            self._model0.gravity = pin.Motion.Zero()
+            self._data0 = self._model0.createData()
+        #: The gain 1/cf - 1 applied to the external-torque estimate, after any bound.
+        self.force_gain = force_gain
+        n = servo.n
+        self.n = n
+        self._k = servo.ktau * servo.kv
+        self._dt_ti = self.servo_period_s / servo.ti
+        self._monitor_gain = 1.0 - math.exp(-self.period_s / MONITOR_TIME_CONSTANT_S)
+        self._inv_w_e = 1.0 / self._w[0]
+        self.reset()
+        # the step's linear part as one matrix, probed column by column
+        size = len(_STATE) * n
+        probe = np.eye(size)
+        self._linear = np.column_stack([self.linear_part(probe[j]).ravel() for j in range(size)])
+
+    def reset(self) -> None:
+        """Forget the past: the next step starts as if the arm rested holding its reading."""
+        self._started = False
+        n = self.n
+        self._state = np.zeros(len(_STATE) * n)  # the past the next step reads (see _STATE)
+        self._grav = np.zeros(n)
+        #: The last external-torque estimate [N·m] (the previous period's mean).
+        self.tau_f_hat = np.zeros(n)
+
+    def linear_part(self, state: np.ndarray) -> np.ndarray:
+        """Everything the step computes linearly from ``state`` (``_STATE`` order), (12, n).
+
+        The step is this linear map (built once into a matrix) plus two or three friction
+        evaluations and one gravity evaluation; this is its readable form.
+        """
+        servo, period, n = self.servo, self.period_s, self.n
+        q, dq, qd_prev, q_prev, dq_prev, z0, bias, target_prev, tau_s = state.reshape(
+            len(_STATE), n
+        )
+        acc = (dq - dq_prev) / period  # the last period's mean acceleration
+        # friction and gravity at the middle of the coming period (the servo's samples are
+        # held over it: their mean acts as at its middle), extrapolated with acc
+        half = 0.5 * period
+        dq_mid = dq + half * acc
+        q_mid = q + half * dq + (0.5 * half * half) * acc
+        # the rest torque r of the local model over the last period, from acc:
+        # Ktau acc = M + r with M = w (e0, v0, z0, r)
+        w = self._w
+        x = (qd_prev - q_prev, dq_prev, z0)
+        rest = (servo.ktau * acc - _dot3(w, x)) * self._inv_1_w_r
+        # the servo's mean torque M over the last period, from what its samples saw: their
+        # mean velocity exactly (the servo's velocity is the backward difference of its
+        # position samples), their mean position from the cubic through the period's end
+        # states (no model: exact while the acceleration changes linearly over the period),
+        # the small integral drift from the local model
+        mean_dq = (q - q_prev) / period + (dq_prev - dq) / self._steps
+        h = self._hermite
+        mean_e = qd_prev - (h[0] * q_prev + h[1] * dq_prev + h[2] * q + h[3] * dq)
+        mean_z = _dot3(self._mz, x) + self._mz[3] * rest
+        mean = self._k * (servo.kp * mean_e - mean_dq + mean_z)
+        # what the local model got wrong, corrected over the next periods
+        bias_now = bias + BIAS_GAIN * (mean - target_prev)
+        # the integral state now: the servo integrates e_v at every sample
+        e_v_mean = servo.kp * mean_e - mean_dq
+        z_now = z0 + self._dt_ti * self._steps * e_v_mean
+        # the monitor re-anchors z slowly (its noise averaged, docs/faithful.md step 4)
+        if self.monitor_sampling == "mean":
+            offset = tau_s / self._k - e_v_mean - mean_z  # observed minus modelled mean z
+        else:
+            dt = self.servo_period_s
+            e_v_last = servo.kp * (qd_prev - q + dt * dq) - (dq - dt * acc)
+            offset = tau_s / self._k - e_v_last - (z_now - self._dt_ti * e_v_last)
+        z_now = z_now + self._monitor_gain * offset
+        # the momentum balance without friction and gravity (added by step): model-free,
+        # Ktau acc - M; model-based, -M (step adds H qdd + h)
+        tau_f_part = -mean if self.model_based else servo.ktau * acc - mean
+        # e0 = (target - bias - w1 dq - w2 z - w3 r) / w0: its part without the target
+        e0_part = -(bias_now + w[1] * dq + w[2] * z_now + w[3] * rest) * self._inv_w_e
+        # the coming period's mean velocity, mv (e0, dq, z, r): its part without e0
+        mv = self._mv
+        dq_mean_part = mv[1] * dq + mv[2] * z_now + mv[3] * rest
+        return np.stack(
+            (
+                dq_mid,
+                mean_dq,
+                q_mid,
+                bias_now,
+                z_now,
+                tau_f_part,
+                e0_part,
+                dq_mean_part,
+                acc,
+                0.5 * (q + q_prev),
+                0.5 * (dq + dq_prev),
+                rest,
+            )
+        )
+
+    def step(self, q: np.ndarray, dq: np.ndarray, tau_s: np.ndarray) -> np.ndarray:
+        """The reference qd [rad] for the next period, from q, dq and the servo torque [N·m].
+
+        ``tau_s`` is the monitor reading already in joint units (scale x reading): it sets
+        the servo's integral state at the first period and re-anchors it slowly after
+        (docs/faithful.md, step 4).
+        """
+        n = self.n
+        state = self._state
+        if not self._started:
+            # the first period: the arm rested, the servo settled holding the monitor's
+            # torque (e_v = 0 at rest, so tau_s = Ktau Kv z): the past is that rest
+            z0 = tau_s / self._k
+            for i, value in enumerate((q, dq, q, q, dq, z0, np.zeros(n), tau_s, tau_s)):
+                state[i * n : (i + 1) * n] = value
+            self._grav = np.array(tau_s, dtype=float)
+            self._started = True
+        else:
+            state[:n] = q
+            state[n : 2 * n] = dq
+            state[8 * n :] = tau_s
+        out = (self._linear @ state).reshape(_OUTPUTS, n)
+        # friction (eq. (3)) at the coming period's middle and at the last period's measured
+        # mean velocity, in one call; gravity (eq. (10)) at the coming period's middle
+        frictions = self.friction.torque(out[:2])
+        fric = frictions[0]
+        grav = self.gravity.torque(out[2])
+        target = (1.0 - self.cd) * fric
+        target += (1.0 - self.cg) * grav  # (F1) without its external-torque term
+        if self.force_gain != 0.0:
+            # the last period's external torque: friction at its measured mean velocity,
+            # gravity at its middle
+            tau_f_hat = out[5] + frictions[1]
+            tau_f_hat += self._grav
+            if self._model0 is not None:
+                tau_f_hat += pin.rnea(self._model0, self._data0, out[9], out[10], out[8])
+            target += self.force_gain * tau_f_hat
+            self.tau_f_hat = tau_f_hat
+        e0 = out[6] + self._inv_w_e * target
+        # friction at the period's mean velocity that this e0 gives, once more
+        fric_mean = self.friction.torque(self._mv[0] * e0 + out[7])
+        delta = (1.0 - self.cd) * (fric_mean - fric)
+        target += delta
+        e0 += self._inv_w_e * delta
+        qd = q + e0
+        if not math.isfinite(qd.dot(qd)):
+            raise ParameterError("the command is not finite (an input or estimate is not finite)")
+        # the past for the next step: (q, dq) are filled in then
+        state[2 * n : 3 * n] = qd
+        state[3 * n : 4 * n] = q
+        state[4 * n : 5 * n] = dq
+        state[5 * n : 6 * n] = out[4]
+        state[6 * n : 7 * n] = out[3]
+        state[7 * n : 8 * n] = target
+        self._grav = grav
+        return qd
+
+
+#: The state the step's linear map reads, in order, each one n-vector: q, dq now; the
+#: reference sent, q and dq at the last step; the integral state then, the correction, the
+#: last target; the monitor's reading now [N·m].
+_STATE = ("q", "dq", "qd_prev", "q_prev", "dq_prev", "z0", "bias", "target_prev", "tau_s")
+#: Rows of FaithfulLaw.linear_part.
+_OUTPUTS = 12
+
+
+def _dot3(c: np.ndarray, x: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+    """c[0] x[0] + c[1] x[1] + c[2] x[2], per joint."""
+    out = c[0] * x[0]
+    out += c[1] * x[1]
+    out += c[2] * x[2]
+    return out

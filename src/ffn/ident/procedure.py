@@ -1,0 +1,490 @@
+"""Section 2.4 on any arm: identify T, then gravity, then friction, through position commands.
+
+The order differs from the paper's text (friction, then gravity) for a reason: the time
+constants T of eq. (11) say how long the torque monitor takes to become steady, which the
+gravity experiment needs to know (it holds each posture for a few T); the identified gravity
+then serves as a cross-check of the friction experiment, which itself cancels gravity by
+pairing passes in opposite directions through the same postures (docs/identification.md).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ffn.ident.fits import (
+    ExponentialFit,
+    FrictionFit,
+    GravityFit,
+    fit_friction,
+    fit_gravity,
+    fit_time_constant,
+    select_postures,
+)
+from ffn.ident.motion import Driver, Recording
+from ffn.interface import RobotInterface
+from ffn.models.friction import FrictionModel
+from ffn.models.gravity import GravityModel, GravityRegressor
+from ffn.robot import Robot
+from ffn.sim.truth import Estimates, dynamic_parameters
+
+__all__ = ["FrictionJoint", "HeldOut", "Identification", "IdentifyConfig", "identify"]
+
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass(frozen=True)
+class IdentifyConfig:
+    """The experiment's settings; each value is chosen, for the reason beside it."""
+
+    #: Step of each joint for the transient experiment [rad]: large enough that the
+    #: change of gravity and the friction of the move leave a clear transient.
+    transient_step_rad: float = 0.4
+    #: Duration of that step [s]: brisk, so that the servo's integrator lags far behind.
+    transient_move_s: float = 0.2
+    #: Samples skipped after the step [s]: the P-PI loop's fast modes (time constants of
+    #: 10-30 ms with the MK3S gains) have died out by then.
+    transient_skip_s: float = 0.3
+    #: First hold after the step [s]; extended until it spans 6 fitted T.
+    transient_hold_s: float = 3.0
+    #: Longest hold before giving up [s].
+    transient_max_hold_s: float = 40.0
+    #: Half-width of the posture envelope around home [rad]: a working envelope that keeps
+    #: random postures away from wrap-around and far reaches.
+    envelope_rad: float = 1.5
+    #: Margin kept from each joint limit, as a fraction of the range.
+    limit_margin: float = 0.05
+    #: Random candidate postures for the D-optimal choice.
+    n_candidates: int = 300
+    #: Equations per unknown of eq. (10) (a and b): three, for averaging.
+    equations_per_unknown: float = 3.0
+    #: Held-out postures, on a straight line in joint space (the Fig. 5-like sweep).
+    heldout_count: int = 10
+    #: Hold at each posture, in units of the largest identified T: the monitor's residual
+    #: transient has decayed to e^-3 = 5 % of its (already small) start.
+    settle_time_constants: float = 3.0
+    #: Averaging window at the end of each hold [s].
+    average_s: float = 0.5
+    #: Peak reference speed of posture moves [rad/s].
+    move_speed: float = 1.0
+    #: Shortest posture move [s].
+    move_min_s: float = 0.3
+    #: Friction experiment speeds [rad/s]: spread over the slow jogging range of section
+    #: 2.3 (below 1/5 of rated speed); capped at 1/5 of each joint's velocity limit.
+    friction_speeds: tuple[float, ...] = (0.1, 0.2, 0.3, 0.45, 0.6)
+    #: Half-range of the constant-velocity passes around home [rad].
+    friction_half_range_rad: float = 0.35
+    #: Speed ramp-up and ramp-down of each pass [s].
+    friction_accel_s: float = 0.15
+    #: Samples skipped at the start of each pass's constant speed [s]: the velocity loop's
+    #: integrator settles on the new friction level first.
+    friction_skip_s: float = 0.3
+    #: Seed of the candidate postures.
+    seed: int = 0
+
+
+@dataclass(frozen=True, eq=False)
+class HeldOut:
+    """The held-out sweep: postures not used in the fit, measured and predicted.
+
+    Attributes:
+        q: postures [rad], (K, n).
+        measured: steady joint torque from the monitor [N·m], (K, n).
+        predicted: identified model C(q) a + b [N·m], (K, n).
+        truth: the true gravity plus offset [N·m], (K, n), or None.
+
+    """
+
+    q: np.ndarray
+    measured: np.ndarray
+    predicted: np.ndarray
+    truth: np.ndarray | None
+
+    @property
+    def residual_rms(self) -> np.ndarray:
+        """RMS of predicted minus measured per joint [N·m]."""
+        return np.sqrt(np.mean((self.predicted - self.measured) ** 2, axis=0))
+
+
+@dataclass(frozen=True, eq=False)
+class FrictionJoint:
+    """One joint's friction experiment.
+
+    Attributes:
+        speed: mean speed of each paired sample [rad/s].
+        torque: half-difference of the +v and -v joint torques [N·m].
+        fit: D and mu from the paired samples [SI].
+        method: how gravity was removed.
+        check: D and mu fitted instead on the readings minus the identified gravity.
+
+    """
+
+    speed: np.ndarray
+    torque: np.ndarray
+    fit: FrictionFit
+    method: str
+    check: FrictionFit
+
+
+@dataclass(frozen=True, eq=False)
+class Identification:
+    """What section 2.4 identified, and the evidence (torques in N·m unless named otherwise).
+
+    Attributes:
+        robot: the robot's name.
+        monitor_scale: N·m per monitor unit, per joint.
+        regressor: the base regressor C(q).
+        time_constant_fits: the eq. (11) fit per joint (amplitudes in N·m).
+        time_constant_excited: False where a joint's transient was too weak to fit.
+        gravity_fit: the eq. (10) fit.
+        fit_postures: the postures of the fit [rad].
+        heldout: the held-out sweep.
+        gravity_range: the arm's gravity torque range (largest over the joints) [N·m].
+        friction: per joint.
+        unrestricted: base parameters a fitted without the robot's assume_zero, by name.
+        simulated_s: seconds of arm motion the experiments took.
+        wall_s: wall-clock seconds.
+
+    """
+
+    robot: str
+    monitor_scale: np.ndarray
+    regressor: GravityRegressor
+    time_constant_fits: list[ExponentialFit]
+    time_constant_excited: list[bool]
+    gravity_fit: GravityFit
+    fit_postures: np.ndarray
+    heldout: HeldOut
+    gravity_range: float
+    friction: list[FrictionJoint]
+    unrestricted: dict[str, float] = field(default_factory=dict)
+    simulated_s: float = 0.0
+    wall_s: float = 0.0
+
+    @property
+    def time_constants(self) -> np.ndarray:
+        """T of eq. (11) per joint [s]."""
+        return np.array([f.time_constant for f in self.time_constant_fits])
+
+    @property
+    def heldout_residual_pct(self) -> float:
+        """Worst joint's held-out RMS residual, as % of the arm's gravity torque range."""
+        return float(100.0 * self.heldout.residual_rms.max() / self.gravity_range)
+
+    def estimates(self) -> Estimates:
+        """The identified friction and gravity, in SI, for a controller."""
+        s = self.monitor_scale
+        n = s.shape[0]
+        friction = FrictionModel.create(
+            [f.fit.viscous for f in self.friction], [f.fit.coulomb for f in self.friction], n
+        )
+        gravity = GravityModel.create(
+            self.regressor, self.gravity_fit.a, self.gravity_fit.b, self.time_constants
+        )
+        return Estimates(friction, gravity)
+
+    def summary(self) -> dict[str, object]:
+        """The identified values in monitor units, with the fit's figures.
+
+        a is in monitor units when every joint has the same monitor scale (as on the MK3S,
+        where this is the paper's a); otherwise a stays in N·m (``a_unit`` says which).
+        """
+        s = self.monitor_scale
+        a, a_unit = monitor_form(self.gravity_fit.a, s)
+        return {
+            "friction": {
+                "viscous": [f.fit.viscous / sj for f, sj in zip(self.friction, s, strict=True)],
+                "coulomb": [f.fit.coulomb / sj for f, sj in zip(self.friction, s, strict=True)],
+                "method": [f.method for f in self.friction],
+            },
+            "gravity": {
+                "parameters": list(self.regressor.names),
+                "a": a.tolist(),
+                "a_unit": a_unit,
+                "b": (self.gravity_fit.b / s).tolist(),
+                "time_constants": self.time_constants.tolist(),
+                "condition_number": self.gravity_fit.condition_number,
+                "heldout_residual_pct": self.heldout_residual_pct,
+                "heldout_residual_rms": (self.heldout.residual_rms / s).tolist(),
+                "time_constant_residual_pct": [f.residual_pct for f in self.time_constant_fits],
+                "time_constant_std": [
+                    f.time_constant_std if math.isfinite(f.time_constant_std) else None
+                    for f in self.time_constant_fits
+                ],
+                "time_constant_excited": self.time_constant_excited,
+            },
+        }
+
+
+def monitor_form(a_si: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, str]:
+    """Base parameters a in monitor units when one scale serves all joints, else in N·m."""
+    if np.allclose(scale, scale[0], rtol=1e-12):
+        return np.asarray(a_si) / scale[0], "monitor"
+    return np.asarray(a_si), "N m"
+
+
+def _envelope(robot: Robot, cfg: IdentifyConfig) -> tuple[np.ndarray, np.ndarray]:
+    lower, upper = robot.lower_limits, robot.upper_limits
+    margin = cfg.limit_margin * (upper - lower)
+    lo = np.maximum(lower + margin, robot.home - cfg.envelope_rad)
+    hi = np.minimum(upper - margin, robot.home + cfg.envelope_rad)
+    return lo, hi
+
+
+def _nearest_neighbour_order(start: np.ndarray, postures: np.ndarray) -> list[int]:
+    left = list(range(postures.shape[0]))
+    order, here = [], start
+    while left:
+        i = min(left, key=lambda k: float(np.abs(postures[k] - here).max()))
+        order.append(i)
+        left.remove(i)
+        here = postures[i]
+    return order
+
+
+class _Experiment:
+    """Shared state of one identification run: the driver, settings and progress."""
+
+    def __init__(
+        self, robot: Robot, arm: RobotInterface, cfg: IdentifyConfig, progress: Progress | None
+    ) -> None:
+        self.robot = robot
+        self.cfg = cfg
+        lo, hi = _envelope(robot, cfg)
+        self.lo, self.hi = lo, hi
+        self.driver = Driver(arm, robot.lower_limits, robot.upper_limits)
+        self.progress = progress
+
+    def tick(self, stage: str, done: int, total: int) -> None:
+        if self.progress is not None:
+            self.progress(stage, done, total)
+
+    def move(self, target: np.ndarray) -> Recording:
+        return self.driver.move_to(target, self.cfg.move_speed, self.cfg.move_min_s)
+
+    def integral_part(self, rec: Recording) -> np.ndarray:
+        """The servo's integral action [N·m]: the monitor minus the P part of Fig. 1.
+
+        The P part Ktau Kv (Kp (qd - q) - dq) follows from the documented gains, the
+        reference the identification wrote and the measured q and dq; what is left of the
+        monitor is the integrator's torque, whose approach to a new gravity load is the
+        transient (I - e^{At}) g(q) of eq. (11).
+        """
+        s = self.robot.servo
+        p_part = s.ktau * s.kv * (s.kp * (rec.qd - rec.q) - rec.dq)
+        return rec.monitor * s.monitor_scale - p_part
+
+    def steady_reading(self, hold_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Hold, then average q and the joint torque [N·m] over the hold's last window."""
+        rec = self.driver.hold(hold_s)
+        tail = rec.after(max(0.0, rec.t[-1] - self.cfg.average_s))
+        return tail.q.mean(axis=0), tail.monitor.mean(axis=0) * self.robot.servo.monitor_scale
+
+
+def _time_constants(exp: _Experiment) -> tuple[list[ExponentialFit], list[bool]]:
+    cfg, robot, drv = exp.cfg, exp.robot, exp.driver
+    n = robot.nq
+    fits, excited = [], []
+    for j in range(n):
+        exp.tick("time constants", j, n)
+        records: list[tuple[np.ndarray, np.ndarray]] = []
+        base = np.clip(robot.home, exp.lo, exp.hi)
+        step = min(cfg.transient_step_rad, 0.5 * float(exp.hi[j] - exp.lo[j]))
+        exp.move(base)
+        exp.steady_reading(cfg.transient_hold_s)
+        fit: ExponentialFit | None = None
+        for sign in (1.0, -1.0):
+            target = base.copy()
+            target[j] = np.clip(base[j] + sign * step, exp.lo[j], exp.hi[j])
+            drv.move_to(target, 1e9, cfg.transient_move_s)
+            rec = drv.hold(cfg.transient_hold_s)
+            while True:
+                tail = rec.after(cfg.transient_skip_s)
+                fit = fit_time_constant([*records, (tail.t, exp.integral_part(tail)[:, j])])
+                if 6.0 * fit.time_constant <= tail.t[-1] or rec.t[-1] >= cfg.transient_max_hold_s:
+                    break
+                more = drv.hold(rec.t[-1])  # double the hold
+                rec = Recording(
+                    np.concatenate([rec.t, rec.t[-1] + more.t]),
+                    np.vstack([rec.q, more.q]),
+                    np.vstack([rec.dq, more.dq]),
+                    np.vstack([rec.qd, more.qd]),
+                    np.vstack([rec.monitor, more.monitor]),
+                )
+            records.append((tail.t, exp.integral_part(tail)[:, j]))
+        assert fit is not None
+        fit = fit_time_constant(records)
+        fits.append(fit)
+        # excited when the fit pins T down: standard error below 5 % of T (chosen: the
+        # accuracy asked of a noisy identification)
+        excited.append(fit.time_constant_std < 0.05 * fit.time_constant)
+    exp.tick("time constants", n, n)
+    # a joint whose transient is too weak to fit (its torque hardly changes, e.g. a
+    # vertical axis) takes the median of the others: its T then hardly matters either
+    good = [f.time_constant for f, e in zip(fits, excited, strict=True) if e]
+    if good and not all(excited):
+        fallback = float(np.median(good))
+        fits = [
+            f if e else ExponentialFit(fallback, f.amplitudes, f.residual_rms, float("inf"))
+            for f, e in zip(fits, excited, strict=True)
+        ]
+    return fits, excited
+
+
+def _gravity(
+    exp: _Experiment, t_max: float, unrestricted: GravityRegressor | None
+) -> tuple[GravityFit, np.ndarray, HeldOut, float, dict[str, float]]:
+    cfg, robot = exp.cfg, exp.robot
+    reg = robot.gravity_regressor()
+    n = robot.nq
+    rng = np.random.default_rng(cfg.seed)
+    candidates = rng.uniform(exp.lo, exp.hi, size=(cfg.n_candidates, n))
+    c_cand = [reg(q) for q in candidates]
+    n_unknown = reg.n_base + n
+    count = max(2, math.ceil(cfg.equations_per_unknown * n_unknown / n))
+    chosen = select_postures(c_cand, count)
+    # held-out sweep: a straight line between two candidates that were not chosen
+    rest = [i for i in range(cfg.n_candidates) if i not in chosen]
+    a_end, b_end = candidates[rest[0]], candidates[rest[1]]
+    sweep = a_end + np.linspace(0.0, 1.0, cfg.heldout_count)[:, None] * (b_end - a_end)
+    fit_q = candidates[chosen]
+    order = _nearest_neighbour_order(exp.driver.qd, fit_q)
+    hold_s = cfg.settle_time_constants * t_max + cfg.average_s
+    total = count + cfg.heldout_count
+    q_fit, y_fit = [], []
+    for i, k in enumerate(order):
+        exp.tick("gravity", i, total)
+        exp.move(fit_q[k])
+        q, y = exp.steady_reading(hold_s)
+        q_fit.append(q)
+        y_fit.append(y)
+    q_held, y_held = [], []
+    for i, q_cmd in enumerate(sweep):
+        exp.tick("gravity", count + i, total)
+        exp.move(q_cmd)
+        q, y = exp.steady_reading(hold_s)
+        q_held.append(q)
+        y_held.append(y)
+    exp.tick("gravity", total, total)
+    gfit = fit_gravity([reg(q) for q in q_fit], y_fit)
+    measured = np.array(y_held)
+    predicted = np.array([reg(q) @ gfit.a + gfit.b for q in q_held])
+    truth = _true_gravity_monitor(robot, reg, np.array(q_held))
+    heldout = HeldOut(np.array(q_held), measured, predicted, truth)
+    everything = np.vstack([np.array(y_fit), measured])
+    gravity_range = float(np.max(everything.max(axis=0) - everything.min(axis=0)))
+    free: dict[str, float] = {}
+    if unrestricted is not None:
+        ufit = fit_gravity([unrestricted(q) for q in q_fit], y_fit)
+        free = dict(zip(unrestricted.names, ufit.a.tolist(), strict=True))
+    return gfit, np.array(q_fit), heldout, gravity_range, free
+
+
+def _true_gravity_monitor(robot: Robot, reg: GravityRegressor, q: np.ndarray) -> np.ndarray:
+    """The simulated arm's true g(q) + b [N·m] (for reports only)."""
+    full = GravityRegressor.from_model(robot.model)
+    a = full.base_parameters(dynamic_parameters(robot))
+    return np.array([full(qk) @ a + robot.offset for qk in q])
+
+
+def _friction(exp: _Experiment, gravity_fit: GravityFit) -> list[FrictionJoint]:
+    cfg, robot, drv = exp.cfg, exp.robot, exp.driver
+    reg = robot.gravity_regressor()
+    n = robot.nq
+    vmax = np.asarray(robot.model.velocityLimit, dtype=float)
+    out = []
+    for j in range(n):
+        exp.tick("friction", j, n)
+        half = min(cfg.friction_half_range_rad, 0.5 * float(exp.hi[j] - exp.lo[j]))
+        base = np.clip(robot.home, exp.lo + half, exp.hi - half)
+        start = base.copy()
+        start[j] -= half
+        exp.move(start)
+        exp.steady_reading(cfg.settle_time_constants * 0.5)
+        speeds = [v for v in cfg.friction_speeds if not (vmax[j] > 0 and v > 0.2 * vmax[j])]
+        if not speeds:
+            speeds = [0.2 * float(vmax[j])]
+        v_all, h_all, v_sub, t_sub = [], [], [], []
+        for v in speeds:
+            plus = drv.ramp(j, v, 2 * half, cfg.friction_accel_s)
+            drv.hold(0.1)
+            minus = drv.ramp(j, v, -2 * half, cfg.friction_accel_s)
+            drv.hold(0.1)
+            wp = drv.cruise_window(plus, cfg.friction_accel_s, cfg.friction_skip_s)
+            wn = drv.cruise_window(minus, cfg.friction_accel_s, cfg.friction_skip_s)
+            sj = robot.servo.monitor_scale[j]
+            qp, mp, dp = plus.q[wp, j], sj * plus.monitor[wp, j], plus.dq[wp, j]
+            qn, mn, dn = minus.q[wn, j], sj * minus.monitor[wn, j], minus.dq[wn, j]
+            order = np.argsort(qn)
+            inside = (qp >= qn.min()) & (qp <= qn.max())
+            m_back = np.interp(qp[inside], qn[order], mn[order])
+            d_back = np.interp(qp[inside], qn[order], dn[order])
+            v_all.append(0.5 * (dp[inside] - d_back))
+            h_all.append(0.5 * (mp[inside] - m_back))
+            for rec, w in ((plus, wp), (minus, wn)):
+                g_hat = np.array([reg(q)[j] @ gravity_fit.a for q in rec.q[w][::10]])
+                v_sub.append(rec.dq[w, j][::10])
+                t_sub.append(sj * rec.monitor[w, j][::10] - g_hat - gravity_fit.b[j])
+        speed = np.concatenate(v_all)
+        torque = np.concatenate(h_all)
+        fit = fit_friction(speed, torque)
+        check = fit_friction(np.concatenate(v_sub), np.concatenate(t_sub))
+        out.append(FrictionJoint(speed, torque, fit, "paired +v/-v passes", check))
+    exp.tick("friction", n, n)
+    return out
+
+
+def identify(
+    robot: Robot,
+    arm: RobotInterface | None = None,
+    *,
+    noise_sigma: float = 0.0,
+    seed: int = 0,
+    config: IdentifyConfig | None = None,
+    progress: Progress | None = None,
+) -> Identification:
+    """Identify T, gravity and friction of ``robot`` (section 2.4), in that order.
+
+    Args:
+        robot: the arm's kinematics, limits, home posture and servo documentation; its
+            inertias and true friction are never read (only the simulated arm has them).
+        arm: the arm to drive; by default a simulated P-PI arm of ``robot`` at rest at home.
+        noise_sigma: for the default simulated arm, monitor noise [monitor unit].
+        seed: for the default simulated arm, the noise seed.
+        config: the experiment's settings.
+        progress: called as progress(stage, done, total).
+
+    """
+    cfg = IdentifyConfig() if config is None else config
+    if arm is None:
+        from ffn.sim.loop import SimulatedArm
+
+        arm = SimulatedArm(robot, servo="ppi", monitor_noise=noise_sigma, seed=seed)
+    start = time.perf_counter()
+    exp = _Experiment(robot, arm, cfg, progress)
+    t_fits, excited = _time_constants(exp)
+    t_max = max(f.time_constant for f in t_fits)
+    unrestricted = None
+    if robot.gravity_assume_zero:
+        unrestricted = GravityRegressor.from_model(robot.model)
+    gfit, q_fit, heldout, g_range, free = _gravity(exp, t_max, unrestricted)
+    friction = _friction(exp, gfit)
+    return Identification(
+        robot=robot.name,
+        monitor_scale=np.array(robot.servo.monitor_scale),
+        regressor=robot.gravity_regressor(),
+        time_constant_fits=t_fits,
+        time_constant_excited=excited,
+        gravity_fit=gfit,
+        fit_postures=q_fit,
+        heldout=heldout,
+        gravity_range=g_range,
+        friction=friction,
+        unrestricted=free,
+        simulated_s=exp.driver.elapsed_s,
+        wall_s=time.perf_counter() - start,
+    )

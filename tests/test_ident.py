@@ -1,0 +1,157 @@
+"""Identification (section 2.4): the fits against synthetic data, then the whole procedure
+on the simulated arm against the simulated arm's physics."""
+
+import json
+
+import numpy as np
+import pytest
+
+import ffn
+from ffn.errors import ConfigurationError, ParameterError
+from ffn.ident import (
+    fit_friction,
+    fit_gravity,
+    fit_time_constant,
+    identify,
+    load_estimates,
+    save_model,
+    select_postures,
+)
+from ffn.ident.report import errors_pct, identification_report
+from ffn.sim import true_estimates
+
+# -- the fits, on data with known answers ----------------------------------------------------
+
+
+def test_time_constant_fit_recovers_a_known_decay_shared_by_records():
+    t = np.arange(0.0, 3.0, 1e-3)
+    rng = np.random.default_rng(1)
+    records = [
+        (t, 2.0 + 0.5 * np.exp(-t / 0.45) + rng.normal(0, 1e-3, t.shape)),
+        (t, -1.0 - 0.8 * np.exp(-t / 0.45) + rng.normal(0, 1e-3, t.shape)),
+    ]
+    fit = fit_time_constant(records)
+    assert fit.time_constant == pytest.approx(0.45, rel=5e-3)
+    assert fit.amplitudes == pytest.approx((0.5, -0.8), rel=1e-2)
+    assert fit.residual_rms == pytest.approx(1e-3, rel=0.1)
+    # the standard error is honest: the estimate lies within a few of them of the truth
+    assert 0 < fit.time_constant_std < 5e-3 * 0.45
+    assert abs(fit.time_constant - 0.45) < 4 * fit.time_constant_std
+
+
+def test_gravity_fit_is_exact_on_noise_free_data(mk3s):
+    reg = mk3s.gravity_regressor()
+    rng = np.random.default_rng(2)
+    a, b = np.array([3.0, -1.5]), np.array([0.2, -0.1])
+    qs = rng.uniform(-2, 2, (8, 2))
+    fit = fit_gravity([reg(q) for q in qs], [reg(q) @ a + b for q in qs])
+    np.testing.assert_allclose(fit.a, a, atol=1e-12)
+    np.testing.assert_allclose(fit.b, b, atol=1e-12)
+    assert fit.residual_rms.max() < 1e-12
+
+
+def test_gravity_fit_refuses_too_few_postures(mk3s):
+    reg = mk3s.gravity_regressor()
+    q = np.zeros(2)
+    with pytest.raises(ParameterError, match="2 equations for 4 unknowns"):
+        fit_gravity([reg(q)], [np.zeros(2)])
+
+
+def test_d_optimal_postures_are_better_conditioned_than_random_ones(kr6):
+    reg = kr6.gravity_regressor()
+    rng = np.random.default_rng(3)
+    cands = [reg(q) for q in rng.uniform(-1.5, 1.5, (200, 6))]
+    chosen = select_postures(cands, 10)
+    assert len(set(chosen)) == 10
+    design = lambda idx: np.vstack([np.hstack([cands[i], np.eye(6)]) for i in idx])  # noqa: E731
+    assert np.linalg.cond(design(chosen)) < np.linalg.cond(design(range(10)))
+
+
+def test_friction_fit_is_exact_on_noise_free_data():
+    v = np.array([-0.6, -0.2, -0.1, 0.1, 0.3, 0.6])
+    fit = fit_friction(v, 0.8 * v + 0.05 * np.sign(v))
+    assert (fit.viscous, fit.coulomb) == pytest.approx((0.8, 0.05), abs=1e-12)
+
+
+# -- the whole procedure on the simulated MK3S -----------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def mk3s_ident():
+    robot = ffn.load_robot("mk3s")
+    return robot, identify(robot)
+
+
+def _largest_gravity_monitor(robot, n=200):
+    """The largest |g(q) + b| over the identification envelope, in monitor units (truth)."""
+    est = true_estimates(robot)
+    rng = np.random.default_rng(9)
+    lo = np.maximum(robot.lower_limits, robot.home - 1.5)
+    hi = np.minimum(robot.upper_limits, robot.home + 1.5)
+    torques = [est.gravity.torque(q) for q in rng.uniform(lo, hi, (n, robot.nq))]
+    return float(np.max(np.abs(torques) / robot.servo.monitor_scale))
+
+
+def _check_errors(robot, ident, limit_pct, mu_limit_pct):
+    err = errors_pct(robot, ident)
+    for key in ("viscous", "a", "b", "time_constants"):
+        assert max(abs(e) for e in err[key]) < limit_pct, (key, err[key])
+    assert max(abs(e) for e in err["coulomb"]) < mu_limit_pct, err["coulomb"]
+
+
+def test_mk3s_identification_is_within_2_percent_of_the_physics(mk3s_ident):
+    """The paper's table (section 3.2), from the simulated arm's own physics: D and mu from its
+    friction, a from its URDF's masses, b from its offsets, T from its servo loops."""
+    robot, ident = mk3s_ident
+    truth = identification_report(robot, ident)["truth"]
+    np.testing.assert_allclose(truth["friction"]["viscous"], [0.345, 0.141], rtol=1e-9)
+    np.testing.assert_allclose(truth["gravity"]["a"], [0.114, 0.041], rtol=1e-4)
+    np.testing.assert_allclose(truth["gravity"]["time_constants"], [0.6, 0.5], rtol=1e-9)
+    _check_errors(robot, ident, 2.0, 2.0)
+    assert ident.gravity_fit.condition_number < 10
+    assert ident.heldout_residual_pct < 0.1
+
+
+def test_mk3s_identification_with_monitor_noise(mk3s):
+    sigma = 0.01 * _largest_gravity_monitor(mk3s)  # 1 % of the largest gravity torque
+    ident = identify(mk3s, noise_sigma=sigma, seed=4)
+    _check_errors(mk3s, ident, 5.0, 10.0)
+
+
+def test_mk3s_sine_parameters_fitted_freely_are_zero(mk3s_ident):
+    """The check of the paper's C(q): the sine columns' parameters come out near zero."""
+    _, ident = mk3s_ident
+    free = ident.unrestricted
+    largest = max(abs(v) for v in free.values())
+    assert abs(free["m*cz[joint1]"]) < 0.01 * largest
+    assert abs(free["m*cz[joint2]"]) < 0.01 * largest
+
+
+def test_identified_model_file_round_trip_and_refusals(mk3s_ident, tmp_path, kr6):
+    robot, ident = mk3s_ident
+    est = ident.estimates()
+    path = save_model(tmp_path / "m.json", robot, est)
+    back = load_estimates(path, robot)
+    np.testing.assert_array_equal(back.friction.viscous, est.friction.viscous)
+    np.testing.assert_array_equal(back.gravity.a, est.gravity.a)
+    np.testing.assert_array_equal(back.gravity.time_constants, est.gravity.time_constants)
+    with pytest.raises(ConfigurationError, match="for joints"):
+        load_estimates(path, kr6)
+    doc = json.loads(path.read_text())
+    doc["gravity"]["a"] = [1.0]
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    with pytest.raises(ConfigurationError, match="gravity parameters a"):
+        load_estimates(tmp_path / "bad.json", robot)
+    with pytest.raises(ConfigurationError, match="no identified model"):
+        load_estimates(tmp_path / "missing.json", robot)
+
+
+# -- a 6-axis industrial arm ------------------------------------------------------------------
+
+
+def test_kr6_gravity_prediction_on_held_out_postures_is_below_1_percent(kr6):
+    ident = identify(kr6)
+    assert ident.heldout_residual_pct < 1.0
+    err = errors_pct(kr6, ident)
+    assert max(abs(e) for e in err["viscous"]) < 2.0
+    assert max(abs(e) for e in err["coulomb"]) < 2.0
