@@ -1,6 +1,6 @@
 """How far the paper's literal law moves the arm, against eq. (6), under variations.
 
-Run: python benchmarks/literal_law.py [--robot mk3s] [--rest]
+Run: python benchmarks/literal_law.py [--robot mk3s] [--rest] [--demos]
 
 For the demo's tip push, prints the realised tip travel, projected on the ideal eq. (6)
 travel and divided by its length, at several times, and whether the run stayed stable.
@@ -60,13 +60,45 @@ def rest_table(duration_s: float = 3.0) -> None:
                 print(f"| {name} | {servo} | ({cf:g}, {cd:g}, {cg:g}) | {drift:.2g} | {status} |")
 
 
+def demos_table(robots: list[str]) -> None:
+    """The demo (exact estimates) per robot x servo x law, as one markdown table."""
+    from ffn.demo import run_demo
+
+    print("| robot | servo | law | (cf, cd, cg) | nrmse | tip error [mm] | realised peak [mm] |")
+    print("|---|---|---|---|---:|---:|---:|")
+    for name in robots:
+        robot = ffn.load_robot(name)
+        for servo in ("ideal", "ppi"):
+            for law in ("paper-eq8", "paper", "faithful"):
+                if servo == "ideal" and law == "faithful":
+                    continue  # the faithful law inverts the P-PI servo; it has no ideal form
+                result = run_demo(robot, servo=servo, law=law)
+                for c in result.cases:
+                    fid = (
+                        f"{c.nrmse:.3g} | {c.max_tip_error_mm:.1f}"
+                        if c.stable
+                        else f"trips at {c.realised.trip_time_s:.3f} s | -"
+                    )
+                    print(
+                        f"| {name} | {servo} | {law} | ({c.cf:g}, {c.cd:g}, {c.cg:g}) | {fid} | "
+                        f"{c.peak_tip_displacement_mm:.1f} (eq. (6): "
+                        f"{c.ideal_peak_tip_displacement_mm:.1f}) |"
+                    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="mk3s")
     parser.add_argument("--rest", action="store_true", help="the drift-at-rest table instead")
+    parser.add_argument(
+        "--demos", action="store_true", help="the demo on mk3s, kr6r900, ur5, panda instead"
+    )
     args = parser.parse_args()
     if args.rest:
         rest_table()
+        return
+    if args.demos:
+        demos_table(["mk3s", "kr6r900", "ur5", "panda"])
         return
     base = ffn.load_robot(args.robot)
     s = base.servo
