@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import ffn
+from ffn.demo import run_demo
 from ffn.errors import ConfigurationError, ParameterError
 from ffn.ident import (
     fit_friction,
@@ -149,9 +150,37 @@ def test_identified_model_file_round_trip_and_refusals(mk3s_ident, tmp_path, kr6
 # -- a 6-axis industrial arm ------------------------------------------------------------------
 
 
-def test_kr6_gravity_prediction_on_held_out_postures_is_below_1_percent(kr6):
-    ident = identify(kr6)
+@pytest.fixture(scope="module")
+def kr6_ident():
+    robot = ffn.load_robot("kr6r900")
+    return robot, identify(robot)
+
+
+def test_kr6_gravity_prediction_on_held_out_postures_is_below_1_percent(kr6_ident):
+    kr6, ident = kr6_ident
     assert ident.heldout_residual_pct < 1.0
     err = errors_pct(kr6, ident)
     assert max(abs(e) for e in err["viscous"]) < 2.0
     assert max(abs(e) for e in err["coulomb"]) < 2.0
+
+
+# -- the faithful law on what the identification found (issue 4 with issue 3 landed) ------
+
+
+def test_faithful_law_on_the_identified_mk3s_meets_the_paper_cases_at_cf_one(mk3s_ident):
+    robot, ident = mk3s_ident
+    result = run_demo(robot, law="faithful", estimates=ident.estimates())
+    by_case = {(c.cf, c.cd, c.cg): c for c in result.cases}
+    for case in ((1.0, 0.0, 0.0), (1.0, 0.5, 0.0)):
+        assert by_case[case].stable and by_case[case].nrmse <= 0.05, case
+    # cf = 0.5 cannot be faithful without a model (docs/faithful.md): stable, nrmse 0.34
+    light = by_case[(0.5, 0.0, 0.0)]
+    assert light.stable and light.nrmse < 0.5
+
+
+def test_faithful_law_on_the_identified_kr6_meets_the_paper_cases_at_cf_one(kr6_ident):
+    robot, ident = kr6_ident
+    cases = ((1.0, 0.0, 0.0), (1.0, 0.5, 0.0))
+    result = run_demo(robot, law="faithful", estimates=ident.estimates(), cases=cases)
+    for c in result.cases:
+        assert c.stable and c.nrmse <= 0.05, (c.cf, c.cd, c.nrmse)
