@@ -29,9 +29,10 @@ import numpy as np
 import pinocchio as pin
 
 import ffn
-from ffn.control import ForceFreeController, faithful
+from ffn.control import faithful
 from ffn.demo import PAPER_CASES, demo_push, run_demo
 from ffn.sim import SimulatedArm, run_forcefree, true_estimates
+from ffn.sim.loop import make_controller
 
 ROBOTS = ("mk3s", "kr6r900")
 PERIODS_S = (1e-3, 4e-3)  # the two controller periods
@@ -177,15 +178,13 @@ def step_rows() -> list[dict[str, Any]]:
         data0 = model0.createData()
         for law in ("paper", "faithful", "faithful-model"):
             arm = SimulatedArm(robot, force=demo_push(robot))
-            controller = ForceFreeController(
-                robot.servo,
-                est.friction,
-                est.gravity,
+            controller = make_controller(
+                robot,
                 cf=1.0 if law == "paper" else 0.5,  # the literal law diverges for cf < 1
                 cd=0.5,
                 cg=0.0,
                 law=law,
-                model=model if law == "faithful-model" else None,
+                estimates=est,
             )
             step_ns, floor_ns = [], []
             for _ in range(STEP_PERIODS):

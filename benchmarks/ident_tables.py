@@ -12,27 +12,14 @@ import argparse
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-import numpy as np
-
 import ffn
 from ffn.ident import identify
-from ffn.ident.report import identification_report
-from ffn.sim import true_estimates
-
-
-def largest_gravity_monitor(robot: ffn.Robot, n: int = 200) -> float:
-    """Largest |g(q) + b| [monitor unit] over the identification envelope (the truth)."""
-    est = true_estimates(robot)
-    rng = np.random.default_rng(9)
-    lo = np.maximum(robot.lower_limits, robot.home - 1.5)
-    hi = np.minimum(robot.upper_limits, robot.home + 1.5)
-    torques = [est.gravity.torque(q) for q in rng.uniform(lo, hi, (n, robot.nq))]
-    return float(np.max(np.abs(torques) / robot.servo.monitor_scale))
+from ffn.ident.report import identification_report, largest_gravity_torque_monitor
 
 
 def run(name: str, noise_pct: float) -> tuple[str, float, dict[str, object]]:
     robot = ffn.load_robot(name)
-    sigma = 0.01 * noise_pct * largest_gravity_monitor(robot)
+    sigma = 0.01 * noise_pct * largest_gravity_torque_monitor(robot)
     start = time.perf_counter()
     ident = identify(robot, noise_sigma=sigma, seed=4)
     report = identification_report(robot, ident)

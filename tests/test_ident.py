@@ -18,8 +18,11 @@ from ffn.ident import (
     save_model,
     select_postures,
 )
-from ffn.ident.report import errors_pct, identification_report
-from ffn.sim import true_estimates
+from ffn.ident.report import (
+    errors_pct,
+    identification_report,
+    largest_gravity_torque_monitor,
+)
 
 # -- the fits, on data with known answers ----------------------------------------------------
 
@@ -83,16 +86,6 @@ def mk3s_ident():
     return robot, identify(robot)
 
 
-def _largest_gravity_monitor(robot, n=200):
-    """The largest |g(q) + b| over the identification envelope, in monitor units (truth)."""
-    est = true_estimates(robot)
-    rng = np.random.default_rng(9)
-    lo = np.maximum(robot.lower_limits, robot.home - 1.5)
-    hi = np.minimum(robot.upper_limits, robot.home + 1.5)
-    torques = [est.gravity.torque(q) for q in rng.uniform(lo, hi, (n, robot.nq))]
-    return float(np.max(np.abs(torques) / robot.servo.monitor_scale))
-
-
 def _check_errors(robot, ident, limit_pct, mu_limit_pct):
     err = errors_pct(robot, ident)
     for key in ("viscous", "a", "b", "time_constants"):
@@ -114,7 +107,7 @@ def test_mk3s_identification_is_within_2_percent_of_the_physics(mk3s_ident):
 
 
 def test_mk3s_identification_with_monitor_noise(mk3s):
-    sigma = 0.01 * _largest_gravity_monitor(mk3s)  # 1 % of the largest gravity torque
+    sigma = 0.01 * largest_gravity_torque_monitor(mk3s)  # 1 % of the largest gravity torque
     ident = identify(mk3s, noise_sigma=sigma, seed=4)
     _check_errors(mk3s, ident, 5.0, 10.0)
 

@@ -39,6 +39,7 @@ import pinocchio as pin
 
 from ffn._validate import scalar
 from ffn.errors import ParameterError
+from ffn.interface import DEFAULT_MONITOR_SAMPLING, MONITOR_SAMPLINGS, check_monitor_sampling
 from ffn.robot import Robot
 
 __all__ = [
@@ -61,12 +62,6 @@ __all__ = [
     "robot_spectral_radius",
 ]
 
-#: What a monitor reading holds: the mean servo torque of the controller period, or the
-#: torque of its last servo step (ffn.sim.loop.SimulatedArm's ``monitor_sampling``).
-MONITOR_SAMPLINGS = ("mean", "last")
-#: The simulator's default (ffn.sim.loop.SimulatedArm: "a drive reports the torque it
-#: applied since the last read").
-DEFAULT_MONITOR_SAMPLING = "mean"
 
 #: State names of the one-period map, in order.
 STATE = ("q", "dq", "z", "m", "s")
@@ -167,14 +162,6 @@ def _substeps(controller_period_s: float, servo_period_s: float) -> int:
     return n_sub
 
 
-def _check_sampling(monitor_sampling: str) -> None:
-    if monitor_sampling not in MONITOR_SAMPLINGS:
-        raise ParameterError(
-            f"monitor_sampling must be one of {', '.join(MONITOR_SAMPLINGS)}, "
-            f"got {monitor_sampling!r}"
-        )
-
-
 def _decay(period_s: float, time_constant_s: float | None) -> float:
     """First-order step factor 1 - exp(-period / T); 1 when there is no lag."""
     if time_constant_s is None or time_constant_s == 0.0:
@@ -211,7 +198,7 @@ def literal_loop_matrix(
     ts = scalar("servo_period_s", servo_period_s, positive=True)
     tf = scalar("monitor_filter_s", monitor_filter_s, nonnegative=True)
     n_sub = _substeps(tc, ts)
-    _check_sampling(monitor_sampling)
+    check_monitor_sampling(monitor_sampling)
     j = joint
     k = j.kv * j.ktau
     damping = j.viscous + j.coulomb_slope
@@ -303,7 +290,7 @@ def held_reference_gain(
     gamma = r^(N - 1). With N = 1 (the servo at the controller period) gamma = 1.
     """
     n_sub = _substeps(controller_period_s, servo_period_s)
-    _check_sampling(monitor_sampling)
+    check_monitor_sampling(monitor_sampling)
     r = 1.0 - joint.kv * joint.ktau * servo_period_s / joint.inertia
     if monitor_sampling == "last":
         return float(r ** (n_sub - 1))
@@ -398,7 +385,7 @@ def coupled_loop_matrix(
     ts = scalar("servo_period_s", servo_period_s, positive=True)
     tf = scalar("monitor_filter_s", monitor_filter_s, nonnegative=True)
     n_sub = _substeps(tc, ts)
-    _check_sampling(monitor_sampling)
+    check_monitor_sampling(monitor_sampling)
     n = robot.nq
     sv = robot.servo
     h, dg = _home_matrices(robot)

@@ -14,7 +14,6 @@ import contextlib
 import dataclasses
 import importlib
 import importlib.util
-import inspect
 import math
 import os
 import sys
@@ -32,7 +31,6 @@ import numpy as np
 import pinocchio as pin
 
 from ffn._validate import scalar
-from ffn.control import forcefree
 from ffn.control.forcefree import DEFAULT_LAW, LAWS, ForceFreeController
 from ffn.demo import PUSH_HOLD_S, PUSH_RELEASE_S, PUSH_RISE_S, PUSH_START_S
 from ffn.errors import ConfigurationError, ParameterError
@@ -44,10 +42,11 @@ from ffn.sim.loop import (
     DEFAULT_SERVO_PERIOD_S,
     SimulatedArm,
     Trajectory,
+    make_controller,
     run_forcefree,
     run_ideal,
 )
-from ffn.sim.truth import Estimates, true_estimates
+from ffn.sim.truth import Estimates
 
 __all__ = [
     "ESTIMATES",
@@ -390,29 +389,15 @@ def _push(robot: Robot, bench: BenchRobot, scenario: Scenario) -> Push | None:
 def _controller(
     robot: Robot, law: str, cf: float, cd: float, cg: float, estimates: Estimates | None = None
 ) -> ForceFreeController:
-    """A fresh controller as run_forcefree builds one (P-PI servo; exact estimates if None)."""
-    est = true_estimates(robot, servo="ppi") if estimates is None else estimates
-    common: dict[str, Any] = {
-        "cf": cf,
-        "cd": cd,
-        "cg": cg,
-        "period_s": DEFAULT_CONTROLLER_PERIOD_S,
-        "law": law,
-    }
-    accepted = inspect.signature(ForceFreeController).parameters
-    if "servo_period_s" in accepted:  # the laws that predict the servo need its period
-        common["servo_period_s"] = DEFAULT_SERVO_PERIOD_S
-    if law in getattr(forcefree, "MODEL_BASED_LAWS", frozenset()):
-        common["model"] = robot.model  # a model-based variant, as run_forcefree gives it
-    try:
-        return ForceFreeController(robot.servo, est.friction, est.gravity, **common)
-    except ConfigurationError:
-        # A simulator-oracle law needs an external torque: a zero vector costs the same as
-        # the oracle's own arithmetic for the replay's timing purpose.
-        zero = np.zeros(robot.nq)
-        return ForceFreeController(
-            robot.servo, est.friction, est.gravity, external_torque=lambda: zero, **common
-        )
+    """A fresh controller as run_forcefree builds one (P-PI servo; exact estimates if None).
+
+    An oracle law gets a zero external torque: for the replay's timing it costs the same as
+    the simulator's own oracle.
+    """
+    zero = np.zeros(robot.nq)
+    return make_controller(
+        robot, cf=cf, cd=cd, cg=cg, law=law, estimates=estimates, external_torque=lambda: zero
+    )
 
 
 def replay_step_us(

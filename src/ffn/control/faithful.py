@@ -45,6 +45,7 @@ import pinocchio as pin
 
 from ffn._validate import scalar
 from ffn.errors import ConfigurationError, ParameterError
+from ffn.interface import DEFAULT_MONITOR_SAMPLING, check_monitor_sampling
 from ffn.models.friction import FrictionModel
 from ffn.models.gravity import GravityModel
 from ffn.models.servo import ServoGains
@@ -54,7 +55,6 @@ __all__ = [
     "FAITHFUL_LAWS",
     "MAX_MODEL_FREE_FORCE_GAIN",
     "MODEL_FREE_MIN_CF",
-    "MONITOR_SAMPLINGS",
     "MONITOR_TIME_CONSTANT_S",
     "FaithfulLaw",
     "period_means",
@@ -89,9 +89,6 @@ BIAS_GAIN = 0.5
 #: 0.2 s averages the monitor's noise over 200 readings at 1 ms (50 at 4 ms), while the
 #: servo's integrator itself moves on the scale of Ti = 0.5 to 0.6 s (section 3.2's T).
 MONITOR_TIME_CONSTANT_S = 0.2
-#: What a monitor reading can hold: the servo torque averaged over the controller period, or
-#: the torque of the period's last servo sample (ffn.sim.loop.MONITOR_SAMPLING).
-MONITOR_SAMPLINGS = ("mean", "last")
 
 #: The lightest inertia factor the model-free law realises (from the gain bound above).
 MODEL_FREE_MIN_CF = 1.0 / (1.0 + MAX_MODEL_FREE_FORCE_GAIN)
@@ -175,14 +172,9 @@ class FaithfulLaw:
         period_s: float,
         servo_period_s: float,
         model: pin.Model | None = None,
-        monitor_sampling: str = "mean",
+        monitor_sampling: str = DEFAULT_MONITOR_SAMPLING,
     ) -> None:
-        if monitor_sampling not in MONITOR_SAMPLINGS:
-            raise ParameterError(
-                f"unknown monitor_sampling {monitor_sampling!r}; known: "
-                f"{', '.join(MONITOR_SAMPLINGS)}"
-            )
-        self.monitor_sampling = monitor_sampling
+        self.monitor_sampling = check_monitor_sampling(monitor_sampling)
         self.servo = servo
         self.friction = friction
         self.gravity = gravity

@@ -17,11 +17,19 @@ import pinocchio as pin
 from ffn._validate import scalar
 from ffn.control.faithful import FAITHFUL_LAWS, FaithfulLaw
 from ffn.errors import ConfigurationError, ParameterError
+from ffn.interface import DEFAULT_MONITOR_SAMPLING
 from ffn.models.friction import FrictionModel
 from ffn.models.gravity import GravityModel, GravityTransient
 from ffn.models.servo import ServoGains
 
-__all__ = ["DEFAULT_LAW", "LAWS", "ForceFreeController"]
+__all__ = [
+    "DEFAULT_LAW",
+    "DEFAULT_SERVO_PERIOD_S",
+    "LAWS",
+    "MODEL_BASED_LAWS",
+    "ORACLE_LAWS",
+    "ForceFreeController",
+]
 
 #: The laws this controller implements, with one line each.
 LAWS: dict[str, str] = {
@@ -35,9 +43,12 @@ LAWS: dict[str, str] = {
 
 #: Laws that need the robot's Pinocchio model (``model=``): model-based, for comparison only.
 MODEL_BASED_LAWS = frozenset({"faithful-model"})
+#: Laws that need the simulator's exact external torque (``external_torque=``): oracles.
+ORACLE_LAWS = frozenset({"paper-eq8"})
 
-#: The servo period [s] the faithful laws assume when none is given: 0.25 ms, the
-#: simulator's default (ffn.sim.loop.DEFAULT_SERVO_PERIOD_S, shared/DESIGN.md).
+#: Servo period [s]: 0.25 ms, the usual current/velocity loop rate of an industrial drive
+#: (shared/DESIGN.md, "about 0.25 ms"); the faithful laws assume it when none is given, and
+#: the simulator runs its servo at it by default (ffn.sim.loop).
 DEFAULT_SERVO_PERIOD_S = 2.5e-4
 
 
@@ -82,7 +93,7 @@ class ForceFreeController:
         external_torque: Callable[[], np.ndarray] | None = None,
         servo_period_s: float = DEFAULT_SERVO_PERIOD_S,
         model: pin.Model | None = None,
-        monitor_sampling: str = "mean",
+        monitor_sampling: str = DEFAULT_MONITOR_SAMPLING,
     ) -> None:
         self.cf = scalar("cf", cf, positive=True)
         self.cd = scalar("cd", cd, nonnegative=True)
@@ -94,8 +105,8 @@ class ForceFreeController:
         for what, m in (("friction", friction.n), ("gravity", gravity.regressor.nq)):
             if m != n:
                 raise ParameterError(f"{what} estimate has {m} joints, the servo has {n}")
-        if law == "paper-eq8" and external_torque is None:
-            raise ConfigurationError("law 'paper-eq8' needs external_torque (a simulator oracle)")
+        if law in ORACLE_LAWS and external_torque is None:
+            raise ConfigurationError(f"law {law!r} needs external_torque (a simulator oracle)")
         if law in MODEL_BASED_LAWS and model is None:
             raise ConfigurationError(f"law {law!r} needs model= (the robot's Pinocchio model)")
         self.law = law

@@ -30,7 +30,8 @@ from ffn.interface import RobotInterface
 from ffn.models.friction import FrictionModel
 from ffn.models.gravity import GravityModel, GravityRegressor
 from ffn.robot import Robot
-from ffn.sim.truth import Estimates, dynamic_parameters
+from ffn.sim.plant import Plant
+from ffn.sim.truth import Estimates
 
 __all__ = ["FrictionJoint", "HeldOut", "Identification", "IdentifyConfig", "identify"]
 
@@ -177,10 +178,10 @@ class Identification:
 
     def estimates(self) -> Estimates:
         """The identified friction and gravity, in SI, for a controller."""
-        s = self.monitor_scale
-        n = s.shape[0]
         friction = FrictionModel.create(
-            [f.fit.viscous for f in self.friction], [f.fit.coulomb for f in self.friction], n
+            [f.fit.viscous for f in self.friction],
+            [f.fit.coulomb for f in self.friction],
+            len(self.friction),
         )
         gravity = GravityModel.create(
             self.regressor, self.gravity_fit.a, self.gravity_fit.b, self.time_constants
@@ -373,7 +374,7 @@ def _gravity(
     gfit = fit_gravity([reg(q) for q in q_fit], y_fit)
     measured = np.array(y_held)
     predicted = np.array([reg(q) @ gfit.a + gfit.b for q in q_held])
-    truth = _true_gravity_monitor(robot, reg, np.array(q_held))
+    truth = _true_gravity(robot, np.array(q_held))
     heldout = HeldOut(np.array(q_held), measured, predicted, truth)
     everything = np.vstack([np.array(y_fit), measured])
     gravity_range = float(np.max(everything.max(axis=0) - everything.min(axis=0)))
@@ -384,11 +385,10 @@ def _gravity(
     return gfit, np.array(q_fit), heldout, gravity_range, free
 
 
-def _true_gravity_monitor(robot: Robot, reg: GravityRegressor, q: np.ndarray) -> np.ndarray:
+def _true_gravity(robot: Robot, q: np.ndarray) -> np.ndarray:
     """The simulated arm's true g(q) + b [N·m] (for reports only)."""
-    full = GravityRegressor.from_model(robot.model)
-    a = full.base_parameters(dynamic_parameters(robot))
-    return np.array([full(qk) @ a + robot.offset for qk in q])
+    plant = Plant(robot)
+    return np.array([plant.gravity(qk) for qk in q])
 
 
 def _friction(exp: _Experiment, gravity_fit: GravityFit) -> list[FrictionJoint]:

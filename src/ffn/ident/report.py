@@ -11,7 +11,27 @@ from ffn.ident.procedure import Identification, monitor_form
 from ffn.robot import Robot
 from ffn.sim.truth import true_estimates
 
-__all__ = ["errors_pct", "identification_report", "plot_identification"]
+__all__ = [
+    "errors_pct",
+    "identification_report",
+    "largest_gravity_torque_monitor",
+    "plot_identification",
+]
+
+
+def largest_gravity_torque_monitor(robot: Robot, samples: int = 200) -> float:
+    """The largest true |g(q) + b| [monitor unit] over home +- 1.5 rad (the truth).
+
+    The reference for a monitor noise given as a share of "the largest gravity torque"
+    (issue 3): ``samples`` random postures (seed 9) within the joint limits and 1.5 rad of
+    home, the identification's envelope.
+    """
+    est = true_estimates(robot)
+    rng = np.random.default_rng(9)
+    lo = np.maximum(robot.lower_limits, robot.home - 1.5)
+    hi = np.minimum(robot.upper_limits, robot.home + 1.5)
+    torques = [est.gravity.torque(q) for q in rng.uniform(lo, hi, (samples, robot.nq))]
+    return float(np.max(np.abs(torques) / robot.servo.monitor_scale))
 
 
 def identification_report(robot: Robot, ident: Identification) -> dict[str, Any]:

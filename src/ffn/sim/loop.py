@@ -9,8 +9,15 @@ import numpy as np
 import pinocchio as pin
 
 from ffn._validate import scalar
-from ffn.control.forcefree import DEFAULT_LAW, MODEL_BASED_LAWS, ForceFreeController
+from ffn.control.forcefree import (
+    DEFAULT_LAW,
+    DEFAULT_SERVO_PERIOD_S,
+    MODEL_BASED_LAWS,
+    ORACLE_LAWS,
+    ForceFreeController,
+)
 from ffn.errors import ParameterError
+from ffn.interface import DEFAULT_MONITOR_SAMPLING, check_monitor_sampling
 from ffn.robot import Robot
 from ffn.sim.forces import Push
 from ffn.sim.ideal import IdealArm
@@ -25,18 +32,14 @@ __all__ = [
     "MAX_FOLLOWING_ERROR_RAD",
     "SimulatedArm",
     "Trajectory",
+    "make_controller",
     "run_forcefree",
     "run_ideal",
 ]
 
-#: Servo period [s]: 0.25 ms, the usual current/velocity loop rate of an industrial drive
-#: (shared/DESIGN.md, "about 0.25 ms").
-DEFAULT_SERVO_PERIOD_S = 2.5e-4
 #: Controller period [s]: 1 ms, the fastest reference update industrial controllers expose
 #: (shared/DESIGN.md, 1-4 ms).
 DEFAULT_CONTROLLER_PERIOD_S = 1e-3
-#: What a monitor reading holds (SimulatedArm's ``monitor_sampling``).
-MONITOR_SAMPLING = ("mean", "last")
 #: Following-error trip [rad]: an industrial controller stops the arm when |qd - q| exceeds
 #: a limit. Chosen: 0.5 rad, far above any faithful forcefree motion (the law's qd - q is
 #: of order 0.01 rad) and reached within a few periods by a diverging loop.
@@ -106,7 +109,7 @@ class SimulatedArm:
         monitor_noise: float = 0.0,
         monitor_filter_s: float = 0.0,
         seed: int = 0,
-        monitor_sampling: str = "mean",
+        monitor_sampling: str = DEFAULT_MONITOR_SAMPLING,
     ) -> None:
         if servo not in SERVOS:
             raise ParameterError(f"unknown servo {servo!r}; known: {', '.join(sorted(SERVOS))}")
@@ -117,12 +120,7 @@ class SimulatedArm:
             raise ParameterError(
                 f"controller period {tc} s must be a whole multiple of the servo period {ts} s"
             )
-        if monitor_sampling not in MONITOR_SAMPLING:
-            raise ParameterError(
-                f"unknown monitor_sampling {monitor_sampling!r}; known: "
-                f"{', '.join(MONITOR_SAMPLING)}"
-            )
-        self._mean_monitor = monitor_sampling == "mean"
+        self._mean_monitor = check_monitor_sampling(monitor_sampling) == "mean"
         self.robot = robot
         self._period = tc
         self.servo_period_s = ts
@@ -223,6 +221,42 @@ def _tips(robot: Robot, q: np.ndarray) -> np.ndarray:
     return out
 
 
+def make_controller(
+    robot: Robot,
+    *,
+    cf: float,
+    cd: float,
+    cg: float,
+    law: str = DEFAULT_LAW,
+    estimates: Estimates | None = None,
+    servo: str = "ppi",
+    controller_period_s: float = DEFAULT_CONTROLLER_PERIOD_S,
+    servo_period_s: float = DEFAULT_SERVO_PERIOD_S,
+    monitor_sampling: str = DEFAULT_MONITOR_SAMPLING,
+    external_torque: Callable[[], np.ndarray] | None = None,
+) -> ForceFreeController:
+    """The controller :func:`run_forcefree` runs on ``robot``, fresh.
+
+    Exact estimates for the named servo when ``estimates`` is None; the robot's model for a
+    model-based law; ``external_torque`` (the simulator's oracle) for an oracle law only.
+    """
+    est = true_estimates(robot, servo=servo) if estimates is None else estimates
+    return ForceFreeController(
+        robot.servo,
+        est.friction,
+        est.gravity,
+        cf=cf,
+        cd=cd,
+        cg=cg,
+        period_s=controller_period_s,
+        law=law,
+        external_torque=external_torque if law in ORACLE_LAWS else None,
+        servo_period_s=servo_period_s,
+        model=robot.model if law in MODEL_BASED_LAWS else None,
+        monitor_sampling=monitor_sampling,
+    )
+
+
 def run_forcefree(
     robot: Robot,
     *,
@@ -240,7 +274,7 @@ def run_forcefree(
     monitor_filter_s: float = 0.0,
     seed: int = 0,
     step_callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
-    monitor_sampling: str = "mean",
+    monitor_sampling: str = DEFAULT_MONITOR_SAMPLING,
 ) -> Trajectory:
     """Run the forcefree law on a simulated arm from rest at home, and record it.
 
@@ -258,20 +292,18 @@ def run_forcefree(
         seed=seed,
         monitor_sampling=monitor_sampling,
     )
-    est = true_estimates(robot, servo=servo) if estimates is None else estimates
-    controller = ForceFreeController(
-        robot.servo,
-        est.friction,
-        est.gravity,
+    controller = make_controller(
+        robot,
         cf=cf,
         cd=cd,
         cg=cg,
-        period_s=controller_period_s,
         law=law,
-        external_torque=arm.exact_external_torque if law == "paper-eq8" else None,
+        estimates=estimates,
+        servo=servo,
+        controller_period_s=controller_period_s,
         servo_period_s=servo_period_s,
-        model=robot.model if law in MODEL_BASED_LAWS else None,
         monitor_sampling=monitor_sampling,
+        external_torque=arm.exact_external_torque,
     )
     n_steps = round(scalar("duration_s", duration_s, positive=True) / controller_period_s) + 1
     n = robot.nq
