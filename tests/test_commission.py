@@ -91,12 +91,17 @@ def _fidelity(robot, arm, law, force):
 
 @pytest.mark.parametrize(("d", "m"), [(1, 0), (2, 1)])
 def test_the_law_told_the_delays_follows_eq6(mk3s, d, m):
-    """One period of transport delay costs nrmse 0.29 unpredicted; predicted, below 0.005."""
+    """One period of transport delay costs nrmse 0.29 unpredicted; predicted, below 0.005.
+
+    The law runs without its damping corner (ffn.control.shaping), whose own cost on this
+    rigid arm (0.003) is not the delays': the test is about predicting them.
+    """
     push, est = demo_push(mk3s), true_estimates(mk3s)
     results = []
     for told in (False, True):
         arm = DelayedArm(SimulatedArm(mk3s, force=push), d, m)
         delays = {"reference_delay": d, "monitor_delay": m} if told else {}
+        delays["damping_corner_hz"] = 0.0
         law = make_law("faithful", mk3s.servo, est, cf=1.0, cd=0.0, cg=0.0, **delays)
         results.append(_fidelity(mk3s, arm, law, push))
     assert results[0] > 0.2

@@ -51,6 +51,11 @@ def test_mk3s_light_case_is_stable_and_beats_the_literal_law(mk3s_demo, mk3s):
     """
     (result,) = [c for c in mk3s_demo.cases if c.cf == 0.5]
     assert result.stable
+    # the bound's own effect, without the force filter's lag (ffn.control.shaping), which
+    # slows the shoulder's start further: measured 0.21 of eq. (6)'s motion with it
+    (result,) = run_demo(
+        mk3s, law="faithful", cases=((0.5, 0.0, 0.0),), tuning={"force_filter_hz": 0.0}
+    ).cases
     literal = run_demo(mk3s, law="paper", cases=((0.5, 0.0, 0.0),)).cases[0]
     assert not literal.stable
     err = np.sqrt(np.mean((result.realised.q - result.ideal.q) ** 2, axis=0))

@@ -46,6 +46,7 @@ class ReferenceFaithful(FaithfulLaw):
         self._ref_state = np.zeros(self._layout.size * self.n)
         self._ref_grav = np.zeros(self.n)
         self._ref_parts = None
+        self._ref_bands = np.zeros((4, self.n))
 
     def _step(self, q, dq, tau_monitor):
         tau_s = self.servo.monitor_scale * tau_monitor
@@ -56,6 +57,8 @@ class ReferenceFaithful(FaithfulLaw):
                 state[i * n : (i + 1) * n] = value
             lay.fill_queues(state, n, q, tau_s, z0)
             self._ref_grav = np.array(tau_s, dtype=float)
+            self._ref_bands[0] = self.bands._zi[0] * dq
+            self._ref_bands[1] = self.bands._zi[1] * dq
             self._started = True
         else:
             state[:n] = q
@@ -74,16 +77,32 @@ class ReferenceFaithful(FaithfulLaw):
         grav = self.gravity.torque(out[2])
         target = (1.0 - self.cd) * fric
         target += (1.0 - self.cg) * grav
+        shape = self.bands.flags(self.force_gain)
         if self.force_gain != 0.0:
             tau_f_hat = out[5] + frictions[1]
             tau_f_hat += self._ref_grav if not lay.d else self.gravity.torque(out[9])
             if self._model0 is not None:
                 tau_f_hat += pin.rnea(self._model0, self._data0, out[9], out[10], out[8])
-            target += self.force_gain * tau_f_hat
+            if not shape & 2:
+                target += self.force_gain * tau_f_hat
             self.tau_f_hat = tau_f_hat
         else:
             self._ref_parts = (out[5], frictions[1], self._ref_grav, out[9])
         e0 = out[6] + self._inv_w_e * target
+        if shape:  # ffn.control.shaping: two second-order sections, transposed form II
+            z, c, delta = self._ref_bands, self.bands.coef, np.zeros(n)
+            if shape & 1:
+                y = c[0] * dq + z[0]
+                z[0] = c[1] * dq - c[3] * y + z[1]
+                z[1] = c[2] * dq - c[4] * y
+                delta -= c[10:] * y
+            if shape & 2:
+                y = c[5] * tau_f_hat + z[2]
+                z[2] = c[6] * tau_f_hat - c[8] * y + z[3]
+                z[3] = c[7] * tau_f_hat - c[9] * y
+                delta += self.force_gain * y
+            target += delta
+            e0 += self._inv_w_e * delta
         fric_mean = self.friction.torque(self._mv[0] * e0 + out[7])
         delta = (1.0 - self.cd) * (fric_mean - fric)
         target += delta

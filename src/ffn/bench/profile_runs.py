@@ -24,9 +24,15 @@ from ffn.control import from_identification, law_class
 from ffn.control.law import Law
 from ffn.ident import commission, identify
 from ffn.records import ArmModel, Trajectory
-from ffn.sim import ForceSource, run_ideal, simulated_law, true_estimates
+from ffn.sim import ForceSource, run_ideal, simulated_law
 from ffn.sim.forces import Shifted
-from ffn.sim.profiles import TruthProfile, build_arm, profile, truth_friction
+from ffn.sim.profiles import (
+    TruthProfile,
+    build_arm,
+    profile,
+    profile_estimates,
+    truth_friction,
+)
 from ffn.sim.run import run_on_arm
 
 __all__ = ["PREROLL_S", "PROFILE_MODEL", "run_on_profile"]
@@ -48,8 +54,9 @@ def _profile(name: str, seed: int | None) -> TruthProfile:
 def _commissioned(robot_name: str, name: str, seed: int | None) -> ArmModel:
     """What commissioning measures on the profile's arm (cached per worker process)."""
     robot = robot_model(robot_name)
-    c = commission(robot, build_arm(robot, _profile(name, seed)))
-    return c.arm_model(true_estimates(robot))
+    prof = _profile(name, seed)
+    c = commission(robot, build_arm(robot, prof))
+    return c.arm_model(profile_estimates(robot, prof))
 
 
 @cache

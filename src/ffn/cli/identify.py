@@ -79,8 +79,10 @@ def _print_identification(report: dict[str, object]) -> None:
             label = f"{name}[{i}]"
             shown = "-" if z is None else f"{z:.3g}"
             print(f"{label:8} {x:12.5g} {y:12.5g} {shown:>9}")
+    true_pct = tg["heldout_residual_pct"]  # None where the arm's true gravity is not known
+    shown_true = "not known on this arm" if true_pct is None else f"{true_pct:.3g} %"
     print(
         f"gravity: condition number {g['condition_number']:.3g}, held-out residual "
         f"{g['heldout_residual_pct']:.3g} % of the gravity torque range "
-        f"(the true model: {tg['heldout_residual_pct']:.3g} %); a in {g['a_unit']} units"
+        f"(the true model: {shown_true}); a in {g['a_unit']} units"
     )

@@ -54,10 +54,13 @@ from ffn.control.servo_model import (
     STATE,
     StateLayout,
     dot3,
+    hermite_means,
     period_ends,
     period_means,
+    probe_linear,
     reanchor,
 )
+from ffn.control.shaping import FORCE_FILTER_HZ, BandLimits
 from ffn.errors import ConfigurationError, ParameterError
 from ffn.models.friction import FrictionModel
 from ffn.models.servo import ServoGains
@@ -79,17 +82,14 @@ __all__ = [
 #: the KR 6 at home has lambda 0.67 to 1.93, the MK3S 0.95 to 1.05); a bound of 1 (cf = 0.5
 #: in full) drifts the KR 6 8 mm in 10 s at rest at 4 ms (docs/faithful.md, the bound table).
 MAX_MODEL_FREE_FORCE_GAIN = 0.9
-#: Gain of the correction that makes the measured mean servo torque meet its target,
-#: per period. Chosen: 0.5 removes half of a steady realisation error each period (a
-#: time constant of 1.4 periods), fast against the motion, and halves any one-period
-#: error instead of echoing it, as a deadbeat gain of 1 would on a noisy measurement.
+#: Gain of the correction that makes the measured mean servo torque meet its target, per
+#: period. Chosen: 0.5 removes half of a steady error each period (1.4 periods' time constant),
+#: and halves a one-period error instead of echoing it, as a deadbeat gain of 1 would on noise.
 BIAS_GAIN = 0.5
-
 #: Time constant [s] over which the monitor re-anchors the law's integral state. Chosen:
 #: 0.2 s averages the monitor's noise over 200 readings at 1 ms (50 at 4 ms), while the
 #: servo's integrator itself moves on the scale of Ti = 0.5 to 0.6 s (section 3.2's T).
 MONITOR_TIME_CONSTANT_S = 0.2
-
 #: The lightest inertia factor the model-free law realises (from the gain bound above).
 MODEL_FREE_MIN_CF = 1.0 / (1.0 + MAX_MODEL_FREE_FORCE_GAIN)
 
@@ -123,6 +123,10 @@ class FaithfulLaw(LawBase):
             reading's noise does not stay in the integral state; False (the default, for a
             noise-free monitor) trusts the first reading. :meth:`from_arm_model` turns it on
             where commissioning measured noise.
+        damping_corner_hz: above this corner [Hz] the law keeps the servo's own velocity
+            damping (ffn.control.shaping); None: the default, 0: off.
+        force_filter_hz: the low-pass corner [Hz] of the external-torque feedback of
+            cf < 1 (ffn.control.shaping); None: the default, 0: off.
 
     """
 
@@ -132,6 +136,9 @@ class FaithfulLaw(LawBase):
         "gravity); exact for cf = 1, inertia scaled with the servo's nominal inertia Ktau"
     )
     needs: ClassVar[Needs] = "documentation"
+    _monitor_gain: np.ndarray  # the monitor's re-anchoring gain per step (probe_linear sets it)
+    #: The force filter's corner [Hz] when none is given (ffn.control.shaping).
+    force_filter_default: ClassVar[float] = FORCE_FILTER_HZ
 
     def __init__(
         self,
@@ -150,6 +157,8 @@ class FaithfulLaw(LawBase):
         bias_gain: float = BIAS_GAIN,
         monitor_time_constant_s: npt.ArrayLike = MONITOR_TIME_CONSTANT_S,
         average_start: bool = False,
+        damping_corner_hz: float | None = None,
+        force_filter_hz: float | None = None,
     ) -> None:
         super().__init__(servo, estimates, cf=cf, cd=cd, cg=cg, timing=timing)
         self.reference_delay = whole("reference_delay", reference_delay, MAX_DELAY_PERIODS)
@@ -178,33 +187,21 @@ class FaithfulLaw(LawBase):
             self._mv = self.filtered.mean["v"]
         self._inv_1_w_r = 1.0 / (1.0 + self._w[3])
         self._steps = self.timing.substeps
-        # mean over the servo's samples s = j / N, j = 0..N-1, of the cubic Hermite basis
-        # through (q0, T v0) at s = 0 and (q1, T v1) at s = 1
-        sj = np.arange(self._steps) / self._steps
-        self._hermite = (
-            float(np.mean(2 * sj**3 - 3 * sj**2 + 1)),
-            float(np.mean(sj**3 - 2 * sj**2 + sj)) * self.period_s,
-            float(np.mean(-2 * sj**3 + 3 * sj**2)),
-            float(np.mean(sj**3 - sj**2)) * self.period_s,
-        )
+        self._hermite = hermite_means(self._steps, self.period_s)
         self._set_force_gain()
-        n = servo.n
         self._k = servo.ktau * servo.kv
         self._dt_ti = self.servo_period_s / servo.ti
         self._inv_w_e = 1.0 / self._w[0]
+        #: The shaping's band limits (ffn.control.shaping).
+        self.bands = BandLimits(
+            self._k, self.period_s, damping_corner_hz, force_filter_hz, self.force_filter_default
+        )
         self._prepare_kernels()
         self.reset()
         # the step's linear part as one matrix, probed column by column; it is affine in the
         # monitor's gain, so the start (a running mean of the readings, gain 1 / (k + 1)) is
         # the matrices at gains 0 and 1
-        size = self._layout.size * n
-        self._monitor_gain = np.zeros(n)
-        at_zero = self._probe(size)
-        self._monitor_gain = np.ones(n)
-        self._per_gain = self._probe(size) - at_zero
-        self._at_zero = at_zero
-        self._monitor_gain = 1.0 - np.exp(-self.period_s / tm)
-        self._linear = self._probe(size)
+        self._at_zero, self._per_gain, self._linear = probe_linear(self, tm)
         #: Steps over which the monitor's gain falls as 1 / (k + 1) to its steady value.
         self.start_steps = int(np.ceil(1.0 / self._monitor_gain.min())) if average_start else 0
 
@@ -241,10 +238,6 @@ class FaithfulLaw(LawBase):
         #: The gain 1/cf - 1 applied to the external-torque estimate, after any bound.
         self.force_gain = force_gain
         self.cf_realised = 1.0 / (1.0 + force_gain)
-
-    def _probe(self, size: int) -> np.ndarray:
-        probe = np.eye(size)
-        return np.column_stack([self.linear_part(probe[j]).ravel() for j in range(size)])
 
     @classmethod
     def from_arm_model(
@@ -286,6 +279,7 @@ class FaithfulLaw(LawBase):
         n = self.n
         self._buffer.state[:] = 0.0  # the past the next step reads (StateLayout)
         self._buffer.gprev[:] = 0.0
+        self.bands.state[:] = 0.0
         #: The last external-torque estimate [N·m] (the previous period's mean).
         self.tau_f_hat = np.zeros(n)
 
@@ -419,10 +413,16 @@ class FaithfulLaw(LawBase):
         force_gain = self.force_gain
         if force_gain != 0.0:  # the external-torque estimate's terms beyond the kernel's
             flags = self._estimate_terms(flags)
-        one_cd = 1.0 - self.cd
+        one_cd, bands = 1.0 - self.cd, self.bands
+        shape = bands.flags(force_gain)
         kernels.faithful_middle(
-            wb.buf, wb.idx, self._extra, one_cd, 1.0 - self.cg, force_gain, flags, inv_band
-        )
+            wb.buf, wb.idx, self._extra, one_cd, 1.0 - self.cg,
+            0.0 if shape & 2 else force_gain, flags, inv_band,
+        )  # fmt: skip
+        if shape:  # the band limits move the target (ffn.control.shaping)
+            kernels.faithful_shape(
+                wb.buf, wb.idx, bands.state, bands.coef, force_gain, shape, inv_band
+            )
         # friction at the period's mean velocity that this e0 gives, once more
         if not plain:
             wb.t1[:] = self.friction.torque(wb.dqm)
@@ -460,6 +460,7 @@ class FaithfulLaw(LawBase):
             state[i * n : (i + 1) * n] = value
         self._layout.fill_queues(state, n, q, tau_s, z0)
         self._buffer.gprev[:] = tau_s
+        self.bands.start(dq)
         self._started = True
 
     def external_torque_estimate(self) -> np.ndarray:

@@ -37,6 +37,10 @@ class FaithfulModelLaw(FaithfulLaw):
         "h(q, dq) of the robot model (model-based, for comparison)"
     )
     needs: ClassVar[Needs] = "model"
+    #: No force filter by default: this estimate of (F1) uses the arm's H and h, and the
+    #: filter's lag would cost its cf < 1 fidelity on a rigid arm (not measured on elastic
+    #: gears; ffn.control.shaping).
+    force_filter_default: ClassVar[float] = 0.0
 
     def __init__(
         self,

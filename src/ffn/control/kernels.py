@@ -33,6 +33,7 @@ __all__ = [
     "faithful_begin",
     "faithful_finish",
     "faithful_middle",
+    "faithful_shape",
     "gravity_parts",
     "inputs_within",
     "paper_step",
@@ -207,6 +208,54 @@ def _faithful_middle(  # pragma: no cover - compiled
         buf[x + j] = m * inv_band if inv_band != 0.0 else m
 
 
+@numba.njit(
+    "void(float64[::1], int64[::1], float64[::1], float64[::1], float64, int64, float64)",
+    cache=True,
+)
+def _faithful_shape(  # pragma: no cover - compiled
+    buf: np.ndarray,
+    idx: np.ndarray,
+    fz: np.ndarray,
+    coef: np.ndarray,
+    force_gain: float,
+    flags: int,
+    inv_band: float,
+) -> None:
+    """The band limits of the target (FaithfulLaw's damping corner and force filter).
+
+    Two second-order sections in transposed direct form II, one pair of states per joint
+    in ``fz`` (the damping's high-pass of the measured velocity in ``fz[:2n]``, the force
+    filter's low-pass of the external-torque estimate in ``fz[2n:]``); ``coef`` holds each
+    section's b0, b1, b2, a1, a2 and then the damping gain per joint. ``flags``: 1, the
+    high-pass damping term; 2, the filtered external torque times ``force_gain``. The
+    target moves by their sum, and e0, the mean velocity and the next friction argument
+    with it, as faithful_middle made them from the target.
+    """
+    n = idx[_N]
+    st, out, target, e0 = idx[_STATE], idx[_OUT], idx[_TARGET], idx[_E0]
+    iw, mv0, dqm, x, tfh = idx[_IW], idx[_MV0], idx[_DQM], idx[_X], idx[_TFH]
+    for j in range(n):
+        delta = 0.0
+        if flags & 1:
+            v = buf[st + n + j]  # the measured velocity
+            y = coef[0] * v + fz[j]
+            fz[j] = coef[1] * v - coef[3] * y + fz[n + j]
+            fz[n + j] = coef[2] * v - coef[4] * y
+            delta -= coef[10 + j] * y
+        if flags & 2:
+            f = buf[tfh + j]
+            y = coef[5] * f + fz[2 * n + j]
+            fz[2 * n + j] = coef[6] * f - coef[8] * y + fz[3 * n + j]
+            fz[3 * n + j] = coef[7] * f - coef[9] * y
+            delta += force_gain * y
+        buf[target + j] += delta
+        e = buf[e0 + j] + buf[iw + j] * delta
+        buf[e0 + j] = e
+        m = buf[mv0 + j] * e + buf[out + 7 * n + j]
+        buf[dqm + j] = m
+        buf[x + j] = m * inv_band if inv_band != 0.0 else m
+
+
 @numba.njit("void(float64[::1], int64[::1], float64, float64[::1], boolean)", cache=True)
 def _faithful_finish(  # pragma: no cover - compiled
     buf: np.ndarray, idx: np.ndarray, one_cd: float, qd: np.ndarray, given: bool
@@ -325,5 +374,6 @@ def _entry(kernel: Any) -> Callable[..., Any]:
 faithful_begin = _entry(_faithful_begin)
 faithful_middle = _entry(_faithful_middle)
 faithful_finish = _entry(_faithful_finish)
+faithful_shape = _entry(_faithful_shape)
 paper_step = _entry(_paper_step)
 inputs_within = _entry(_inputs_within)

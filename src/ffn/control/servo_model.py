@@ -22,8 +22,10 @@ __all__ = [
     "STATE",
     "StateLayout",
     "dot3",
+    "hermite_means",
     "period_ends",
     "period_means",
+    "probe_linear",
     "reanchor",
 ]
 
@@ -192,3 +194,38 @@ def reanchor(
     z_now = z_now + law._monitor_gain * offset
     # the queued periods share the integral state's error: corrected alike
     return z_now, [value + law._monitor_gain * offset for value in queue[1:]]
+
+
+def hermite_means(steps: int, period_s: float) -> tuple[float, float, float, float]:
+    """Mean over the servo's samples s = j / N, j = 0..N-1, of the cubic Hermite basis.
+
+    The cubic through (q0, T v0) at s = 0 and (q1, T v1) at s = 1, T the controller period
+    and N = ``steps`` servo samples in it: the weights of q0, v0, q1 and v1 in its mean.
+    """
+    sj = np.arange(steps) / steps
+    return (
+        float(np.mean(2 * sj**3 - 3 * sj**2 + 1)),
+        float(np.mean(sj**3 - 2 * sj**2 + sj)) * period_s,
+        float(np.mean(-2 * sj**3 + 3 * sj**2)),
+        float(np.mean(sj**3 - sj**2)) * period_s,
+    )
+
+
+def probe_linear(law: Any, time_constants: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A faithful law's linear part as matrices: at monitor gain 0, per unit gain, steady.
+
+    ``law.linear_part`` is probed column by column with ``law._monitor_gain`` set to 0,
+    1 and the steady gain 1 - exp(-T / ``time_constants``), which it is left at.
+    """
+    size = law._layout.size * law.n
+    probe = np.eye(size)
+
+    def matrix() -> np.ndarray:
+        return np.column_stack([law.linear_part(probe[j]).ravel() for j in range(size)])
+
+    law._monitor_gain = np.zeros(law.n)
+    at_zero = matrix()
+    law._monitor_gain = np.ones(law.n)
+    per_gain = matrix() - at_zero
+    law._monitor_gain = 1.0 - np.exp(-law.period_s / time_constants)
+    return at_zero, per_gain, matrix()

@@ -31,6 +31,9 @@ import numpy as np
 
 from ffn.errors import ParameterError
 from ffn.models.friction import FrictionModel
+from ffn.models.gravity import GravityModel
+from ffn.models.stribeck import StribeckFriction
+from ffn.records import Estimates
 from ffn.robot import Robot
 from ffn.sim.arm import SimulatedArm
 from ffn.sim.backend import PhysicsBackend
@@ -55,10 +58,19 @@ from ffn.sim.servo import ServoModel
 from ffn.sim.servos import DriveServo, true_gains
 from ffn.sim.substep import SubsteppedBackend
 from ffn.sim.transport import DelayedMonitor
+from ffn.sim.truth import true_estimates
 from ffn.sim.truth_values import TruthValues, truth_values, without_armature
 from ffn.timing import MONITOR_SAMPLINGS, Timing
 
-__all__ = ["FRICTIONS", "PHYSICS", "PROFILES", "TruthProfile", "build_arm", "profile"]
+__all__ = [
+    "FRICTIONS",
+    "PHYSICS",
+    "PROFILES",
+    "TruthProfile",
+    "build_arm",
+    "profile",
+    "profile_estimates",
+]
 
 #: Physics backends by name.
 PHYSICS = ("pinocchio", "mujoco")
@@ -388,3 +400,45 @@ def build_arm(
         sensor=_sensor(robot, prof, timing, values),
         reference_delay_steps=values.reference_delay_steps,
     )
+
+
+def profile_estimates(robot: Robot, prof: TruthProfile | str) -> Estimates:
+    """The profile's true friction and gravity as the drive's monitor reports them [N·m].
+
+    What a perfect identification on the profile's arm would find, in the joint units the
+    monitor's readings give (scale x reading): the motor turns a commanded torque into
+    ``1 + ktau_error`` times it while the monitor reports the command, so every torque the
+    arm needs reads ``1 / (1 + ktau_error)`` of its true value; the monitor's bias adds to
+    the gravity offset b; the friction is the truth's steady curve (the Stribeck curve of
+    :class:`~ffn.sim.friction.LuGreFriction`, without its bristle dynamics, which no
+    function of velocity holds) with the viscous coefficient at the gears' start
+    temperature and eq. (3)'s smooth sign. On ``matched`` this is ``true_estimates(robot)``.
+    """
+    prof = profile(prof) if isinstance(prof, str) else prof
+    exact = true_estimates(robot)
+    if prof == profile("matched", prof.seed):
+        return exact
+    values = truth_values(robot, prof, Timing())
+    seen = 1.0 / (1.0 + prof.ktau_error)  # a true torque as the monitor reports it
+    fr = robot.friction
+    viscous = fr.viscous * math.exp(
+        -VISCOUS_TEMPERATURE_COEFFICIENT_PER_K
+        * (prof.gear_temperature_c - REFERENCE_TEMPERATURE_C)
+    )
+    friction: FrictionModel
+    if prof.friction == "lugre":
+        friction = StribeckFriction.create_stribeck(
+            seen * viscous,
+            seen * fr.coulomb,
+            seen * values.static_friction,
+            prof.stribeck_velocity_rad_s,
+            robot.nq,
+            sign_band=fr.sign_band,
+        )
+    else:
+        friction = FrictionModel.create(seen * fr.viscous, seen * fr.coulomb, robot.nq,
+                                        sign_band=fr.sign_band)
+    g = exact.gravity
+    b = seen * g.b + robot.servo.monitor_scale * values.monitor_bias
+    gravity = GravityModel.create(g.regressor, seen * g.a, b, g.time_constants)
+    return Estimates(friction, gravity)
