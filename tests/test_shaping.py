@@ -1,4 +1,4 @@
-"""The faithful law's band limits (ffn.control.shaping) against SciPy's filters and on an elastic arm."""
+"""The faithful law's band limits (ffn.control.shaping): against SciPy, on an elastic arm."""
 
 from __future__ import annotations
 
@@ -70,9 +70,7 @@ def test_corners_off_give_the_law_before_them(mk3s):
 
 
 def test_default_corner_is_capped_below_nyquist(mk3s):
-    law = FaithfulLaw(
-        mk3s.servo, true_estimates(mk3s), cf=1.0, cd=0.0, cg=0.0, timing=Timing(8e-3)
-    )
+    law = FaithfulLaw(mk3s.servo, true_estimates(mk3s), cf=1.0, cd=0.0, cg=0.0, timing=Timing(8e-3))
     assert law.bands.damping_corner_hz == pytest.approx(0.25 / 8e-3)  # half of Nyquist
     assert law.bands.force_filter_hz == FORCE_FILTER_HZ
 

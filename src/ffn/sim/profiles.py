@@ -422,8 +422,7 @@ def profile_estimates(robot: Robot, prof: TruthProfile | str) -> Estimates:
     seen = 1.0 / (1.0 + prof.ktau_error)  # a true torque as the monitor reports it
     fr = robot.friction
     viscous = fr.viscous * math.exp(
-        -VISCOUS_TEMPERATURE_COEFFICIENT_PER_K
-        * (prof.gear_temperature_c - REFERENCE_TEMPERATURE_C)
+        -VISCOUS_TEMPERATURE_COEFFICIENT_PER_K * (prof.gear_temperature_c - REFERENCE_TEMPERATURE_C)
     )
     friction: FrictionModel
     if prof.friction == "lugre":
@@ -436,8 +435,9 @@ def profile_estimates(robot: Robot, prof: TruthProfile | str) -> Estimates:
             sign_band=fr.sign_band,
         )
     else:
-        friction = FrictionModel.create(seen * fr.viscous, seen * fr.coulomb, robot.nq,
-                                        sign_band=fr.sign_band)
+        friction = FrictionModel.create(
+            seen * fr.viscous, seen * fr.coulomb, robot.nq, sign_band=fr.sign_band
+        )
     g = exact.gravity
     b = seen * g.b + robot.servo.monitor_scale * values.monitor_bias
     gravity = GravityModel.create(g.regressor, seen * g.a, b, g.time_constants)
