@@ -690,7 +690,17 @@ def test_the_arms_own_trips_name_joint_value_and_limit():
 
 def test_ctrl_c_exits_130_with_one_line(tmp_path):
     proc = subprocess.Popen(
-        [sys.executable, "-m", "ffn", "demo", "--no-plots", "--json", str(tmp_path / "d.json")],
+        [
+            sys.executable,
+            "-m",
+            "ffn",
+            "demo",
+            "--servo-profile",
+            "matched",
+            "--no-plots",
+            "--json",
+            str(tmp_path / "d.json"),
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -708,7 +718,19 @@ def test_ctrl_c_exits_130_with_one_line(tmp_path):
 
 
 def test_a_warning_on_the_command_line_is_one_line(capsys, tmp_path):
-    main(["demo", "--exact", "--no-plots", "--law", "faithful", "--json", str(tmp_path / "d.json")])
+    main(
+        [
+            "demo",
+            "--servo-profile",
+            "matched",
+            "--exact",
+            "--no-plots",
+            "--law",
+            "faithful",
+            "--json",
+            str(tmp_path / "d.json"),
+        ]
+    )
     err = capsys.readouterr().err
     said = [line for line in err.splitlines() if "warning" in line]
     assert said == [

@@ -203,7 +203,19 @@ def test_the_demo_json_on_a_full_disk_is_one_line_and_no_file(
     from ffn.cli import main
 
     monkeypatch.chdir(tmp_path)
-    code = main(["demo", "--exact", "--no-plots", "--law", "paper", "--json", "d.json"])
+    code = main(
+        [
+            "demo",
+            "--servo-profile",
+            "matched",
+            "--exact",
+            "--no-plots",
+            "--law",
+            "paper",
+            "--json",
+            "d.json",
+        ]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and err[-1] == "ffn: error: cannot write d.json: No space left on device"
     assert "Traceback" not in "\n".join(err) and _left(tmp_path) == []

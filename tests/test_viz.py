@@ -304,7 +304,18 @@ def test_cli_demo_streams_live_writes_page_and_runs_and_view_reads_them(
     monkeypatch.setattr(live.LiveView, "wait_for_browser", lambda self: None)
     monkeypatch.setattr(live, "hold", lambda: streamed.append("held"))
     page, saved, page2 = tmp_path / "demo.html", tmp_path / "runs.npz", tmp_path / "view.html"
-    args = ["demo", "--exact", "--no-plots", "--html", str(page), "--save", str(saved), "--live"]
+    args = [
+        "demo",
+        "--servo-profile",
+        "matched",
+        "--exact",
+        "--no-plots",
+        "--html",
+        str(page),
+        "--save",
+        str(saved),
+        "--live",
+    ]
     assert main([*args, "--speed", "100"]) == 0
     out = capsys.readouterr().out
     assert "live view: http://127.0.0.1:" in out and streamed == ["held"]

@@ -15,7 +15,7 @@ import numpy as np
 
 from ffn.control.registry import DEFAULT_LAW
 from ffn.metrics import max_tip_error_mm, nrmse, peak_tip_displacement_mm
-from ffn.records import Estimates, Trajectory
+from ffn.records import ArmModel, Estimates, Trajectory
 from ffn.robot import Robot
 from ffn.runtime import Observer
 from ffn.sim.forces import Push
@@ -30,6 +30,7 @@ __all__ = [
     "demo_push",
     "realised_cf",
     "run_demo",
+    "run_demo_on_profile",
 ]
 
 #: (cf, cd, cg) of the paper's Fig. 6 (section 3.3).
@@ -151,12 +152,14 @@ class DemoResult:
     estimates: str
     push: Push
     cases: list[CaseResult]
+    servo_profile: str = "matched"
 
     def as_dict(self) -> dict[str, object]:
         """The JSON document of the demo."""
         return {
             "robot": self.robot,
             "servo": self.servo,
+            "servo_profile": self.servo_profile,
             "law": self.law,
             "estimates": self.estimates,
             "push_peak_n": self.push.peak_n,
@@ -242,6 +245,88 @@ def _case(
         run["cf"],
         run["cd"],
         run["cg"],
+        real,
+        ideal,
+        nrmse(real, ideal),
+        max_tip_error_mm(real, ideal),
+        peak_tip_displacement_mm(real),
+        peak_tip_displacement_mm(ideal),
+        exact,
+        realised,
+    )
+
+
+def run_demo_on_profile(
+    robot: Robot,
+    profile: str,
+    model: ArmModel,
+    *,
+    law: str = DEFAULT_LAW,
+    exact: ArmModel | None = None,
+    cases: tuple[tuple[float, float, float], ...] = PAPER_CASES,
+    duration_s: float = DEMO_DURATION_S,
+    estimates_label: str = "identified",
+    progress: Callable[[int, int, CaseResult], None] | None = None,
+    follow: Callable[[int, Trajectory], Observer | None] | None = None,
+) -> DemoResult:
+    """The section 3.3 experiment on an arm of a truth profile (ffn.sim.profiles).
+
+    The law is built from ``model`` alone (``from_identification``: what commissioning and
+    identification measured on that arm), runs after ``PREROLL_S`` of position mode, as a
+    cell enters forcefree mode, and is measured against eq. (6) with the arm's true
+    friction. ``exact``: the same cases once more on that model (the profile's own friction
+    and gravity, :func:`ffn.sim.profiles.profile_estimates`), beside each case.
+    """
+    from ffn.bench.profile_runs import PREROLL_S
+    from ffn.control import from_identification
+    from ffn.sim.forces import Shifted
+    from ffn.sim.profiles import build_arm, truth_friction
+    from ffn.sim.run import run_on_arm
+
+    push = demo_push(robot)
+    arm_force = Shifted(push, PREROLL_S)
+
+    def case(
+        cf: float, cd: float, cg: float, on: ArmModel, ideal: Trajectory, i: int | None
+    ) -> tuple[Trajectory, float]:
+        built = from_identification(on, cf=cf, cd=cd, cg=cg, law=law)
+        observer = None if follow is None or i is None else follow(i, ideal)
+        real = run_on_arm(
+            build_arm(robot, profile, force=arm_force),
+            built,
+            duration_s,
+            preroll_s=PREROLL_S,
+            observers=() if observer is None else (observer,),
+        )
+        return real, getattr(built, "cf_realised", cf)
+
+    results = []
+    for i, (cf, cd, cg) in enumerate(cases):
+        friction = truth_friction(robot, profile)
+        ideal = run_ideal(
+            robot, cf=cf, cd=cd, cg=cg, duration_s=duration_s, force=push, friction=friction
+        )
+        exact_case = None
+        if exact is not None:
+            real, realised = case(cf, cd, cg, exact, ideal, None)
+            exact_case = _measured((cf, cd, cg), real, ideal, None, realised)
+        real, realised = case(cf, cd, cg, model, ideal, i)
+        result = _measured((cf, cd, cg), real, ideal, exact_case, realised)
+        results.append(result)
+        if progress is not None:
+            progress(i + 1, len(cases), result)
+    return DemoResult(robot.name, "ppi", law, estimates_label, push, results, profile)
+
+
+def _measured(
+    coefficients: tuple[float, float, float],
+    real: Trajectory,
+    ideal: Trajectory,
+    exact: CaseResult | None,
+    realised: float,
+) -> CaseResult:
+    return CaseResult(
+        *coefficients,
         real,
         ideal,
         nrmse(real, ideal),

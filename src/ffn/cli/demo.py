@@ -46,6 +46,15 @@ def _demo(args: argparse.Namespace) -> int:
 
     from ffn.control import law_class
 
+    if args.servo_profile != "matched":
+        try:
+            result = _demo_on_profile(args, robot, show, live)
+        except BaseException:
+            cases_bar.close()
+            if live is not None:
+                live.close()
+            raise
+        return _finish(args, robot, result, live, start)
     estimates: Estimates | None
     tuning: dict[str, Any] | None = None
     if law_class(args.law).needs == "identified":  # identified dynamics, not the URDF's
@@ -69,9 +78,21 @@ def _demo(args: argparse.Namespace) -> int:
         if live is not None:
             live.close()
         raise
+    return _finish(args, robot, result, live, start)
+
+
+def _finish(
+    args: argparse.Namespace,
+    robot: Robot,
+    result: DemoResult,
+    live: LiveView | None,
+    start: float,
+) -> int:
+    """Print the table, write the outputs, hold a live view."""
     print(
-        f"robot {robot.name} ({robot.nq} joints), servo {args.servo}, law {args.law}, "
-        f"estimates {label}, tip push {result.push.peak_n:g} N along -x"
+        f"robot {robot.name} ({robot.nq} joints), truth profile {result.servo_profile}, "
+        f"servo {result.servo}, law {args.law}, estimates {result.estimates}, "
+        f"tip push {result.push.peak_n:g} N along -x"
     )
     _print_demo_table(result)
     runs = _write_outputs(args, robot, result, live is not None)
@@ -134,6 +155,63 @@ def _hold_live(live: LiveView, runs: Sequence[ReplayRun]) -> None:
         hold()
     finally:
         live.close()
+
+
+def _demo_on_profile(
+    args: argparse.Namespace, robot: Robot, show: Any, live: LiveView | None
+) -> DemoResult:
+    """The demo on a truth profile's arm: the law built from what was measured on it."""
+    import dataclasses
+
+    from ffn.control import law_class
+    from ffn.demo import run_demo_on_profile
+    from ffn.ident import commission, identify, load_model
+    from ffn.sim.profiles import build_arm, profile_estimates
+
+    prof = args.servo_profile
+    if args.servo != "ppi":
+        raise ParameterError(
+            f"--servo {args.servo} runs on --servo-profile matched only; a truth profile "
+            f"brings its own servo (got --servo-profile {prof})"
+        )
+    if law_class(args.law).needs != "documentation":
+        raise ParameterError(
+            f"--law {args.law} needs the arm's {law_class(args.law).needs}; on a truth "
+            f"profile the demo runs the laws built from measurements alone (use "
+            f"--servo-profile matched for it)"
+        )
+    if args.exact and args.model is not None:
+        raise ParameterError("--exact and --model exclude each other: give one")
+    truth = profile_estimates(robot, prof)
+    exact = None
+    if args.exact:
+        print(f"commissioning {robot.name}'s servo on the {prof} arm first")
+        model = commission(robot, build_arm(robot, prof)).arm_model(truth)
+        label = f"exact ({prof} profile's own friction and gravity, commissioned servo)"
+    elif args.model is not None:
+        model = load_model(args.model, robot)
+        label = f"identified ({args.model})"
+        exact = dataclasses.replace(model, estimates=truth)
+    else:
+        print(
+            f"commissioning and identifying {robot.name} on the {prof} arm first "
+            "(section 2.4; `ffn identify --servo-profile` saves it)"
+        )
+        ident = identify(robot, build_arm(robot, prof), progress=_stage_progress)
+        print(f"identified in {ident.wall_s:.1f} s ({ident.simulated_s:.0f} s of arm motion)")
+        model = ident.arm_model()
+        label = "identified (ffn identify on the same arm)"
+        exact = dataclasses.replace(model, estimates=truth)
+    return run_demo_on_profile(
+        robot,
+        prof,
+        model,
+        law=args.law,
+        exact=exact,
+        estimates_label=label,
+        progress=show,
+        follow=None if live is None else live.follower,
+    )
 
 
 def _demo_estimates(args: argparse.Namespace, robot: Robot) -> tuple[Estimates | None, str]:

@@ -43,7 +43,11 @@ def _identify(args: argparse.Namespace) -> int:
         return 0
     arm = None if args.servo_profile == "matched" else build_arm(robot, args.servo_profile)
     ident = identify(robot, arm, noise_sigma=args.noise, seed=args.seed, progress=_stage_progress)
-    report = identification_report(robot, ident, true_estimates(robot))
+    # the truth to compare with: the profile's own friction and gravity as its monitor
+    # reports them (a torque constant off nominal, a bias, warm gears), not the robot file's
+    from ffn.sim.profiles import profile_estimates
+
+    report = identification_report(robot, ident, profile_estimates(robot, args.servo_profile))
     _print_identification(report)
     print(
         f"{ident.simulated_s:.0f} s of arm motion, identified in {ident.wall_s:.1f} s "

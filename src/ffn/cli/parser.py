@@ -36,6 +36,13 @@ def _parser() -> argparse.ArgumentParser:
         help="servo model (default: ppi, the industrial P-PI cascade)",
     )
     demo.add_argument(
+        "--servo-profile",
+        default="typical",
+        choices=("matched", "typical", "harsh"),
+        help="the simulated arm's truth profile (docs/truth.md; default: typical, an arm "
+        "that is not the law's model; matched: the simulator the law was designed on)",
+    )
+    demo.add_argument(
         "--law",
         default=DEFAULT_LAW,
         choices=sorted(LAWS),
