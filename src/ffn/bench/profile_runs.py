@@ -4,10 +4,10 @@ On ``matched`` the simulated servo is the law's own model and a run needs nothin
 On a realistic profile (``typical``, ``harsh``, a ``random`` draw: ffn.sim.profiles) a law that
 predicts the servo runs on what commissioning measured on that arm (ffn.ident.commission:
 gains, delays, monitor sampling and mix, velocity filter, noise), as it would on a real one;
-the estimates are the robot file's (exact on ``matched``, not on a profile whose friction,
-gears or monitor differ), or with ``--estimates identified`` commissioning and section 2.4
-together on the profile's arm (ffn.ident.identify: bias, temperature and a torque constant
-off nominal are then absorbed, as on a real arm). The run
+the estimates are the profile's own friction and gravity as its monitor reports them
+(:func:`ffn.sim.profiles.profile_estimates`: what a perfect identification would find; the
+robot file's on ``matched``), or with ``--estimates identified`` commissioning and section
+2.4 together on the profile's arm (ffn.ident.identify, as on a real arm). The run
 starts with :data:`PREROLL_S` of position mode while the law watches (how a cell enters
 forcefree mode, docs/robustness.md), and eq. (6) is integrated with the profile's true
 friction.
