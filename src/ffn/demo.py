@@ -241,19 +241,7 @@ def _case(
         timing=run["timing"],
         tuning=run["tuning"],
     )
-    return CaseResult(
-        run["cf"],
-        run["cd"],
-        run["cg"],
-        real,
-        ideal,
-        nrmse(real, ideal),
-        max_tip_error_mm(real, ideal),
-        peak_tip_displacement_mm(real),
-        peak_tip_displacement_mm(ideal),
-        exact,
-        realised,
-    )
+    return _measured((run["cf"], run["cd"], run["cg"]), real, ideal, exact, realised)
 
 
 def run_demo_on_profile(
@@ -325,6 +313,7 @@ def _measured(
     exact: CaseResult | None,
     realised: float,
 ) -> CaseResult:
+    """One case's record: the fidelity of ``real`` against ``ideal``."""
     return CaseResult(
         *coefficients,
         real,

@@ -23,7 +23,6 @@ if TYPE_CHECKING:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from ffn.demo import run_demo
     from ffn.robot import load_robot
 
     _check_outputs(args, files=("json", "html", "save"), folders=() if args.no_plots else ("out",))
@@ -44,41 +43,43 @@ def _demo(args: argparse.Namespace) -> int:
 
             live.scene.add_paths(live.vis, i - 1, case_run(case))
 
-    from ffn.control import law_class
-
-    if args.servo_profile != "matched":
-        try:
-            result = _demo_on_profile(args, robot, show, live)
-        except BaseException:
-            cases_bar.close()
-            if live is not None:
-                live.close()
-            raise
-        return _finish(args, robot, result, live, start)
-    estimates: Estimates | None
-    tuning: dict[str, Any] | None = None
-    if law_class(args.law).needs == "identified":  # identified dynamics, not the URDF's
-        estimates, label, tuning = _demo_dynamics(args, robot)
-    else:
-        estimates, label = _demo_estimates(args, robot)
     try:
-        result = run_demo(
-            robot,
-            servo=args.servo,
-            law=args.law,
-            progress=show,
-            estimates=estimates,
-            estimates_label=label,
-            compare_exact=estimates is not None,
-            follow=None if live is None else live.follower,
-            tuning=tuning,
-        )
+        if args.servo_profile != "matched":
+            result = _demo_on_profile(args, robot, show, live)
+        else:
+            result = _demo_matched(args, robot, show, live)
     except BaseException:
         cases_bar.close()
         if live is not None:
             live.close()
         raise
     return _finish(args, robot, result, live, start)
+
+
+def _demo_matched(
+    args: argparse.Namespace, robot: Robot, show: Any, live: LiveView | None
+) -> DemoResult:
+    """The demo on the simulator that is the law's model (identified there unless told)."""
+    from ffn.control import law_class
+    from ffn.demo import run_demo
+
+    estimates: Estimates | None
+    tuning: dict[str, Any] | None = None
+    if law_class(args.law).needs == "identified":  # identified dynamics, not the URDF's
+        estimates, label, tuning = _demo_dynamics(args, robot)
+    else:
+        estimates, label = _demo_estimates(args, robot)
+    return run_demo(
+        robot,
+        servo=args.servo,
+        law=args.law,
+        progress=show,
+        estimates=estimates,
+        estimates_label=label,
+        compare_exact=estimates is not None,
+        follow=None if live is None else live.follower,
+        tuning=tuning,
+    )
 
 
 def _finish(

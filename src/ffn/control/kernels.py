@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numba
 import numpy as np
 import pinocchio as pin
 
+from ffn._compiled import entry
 from ffn.models.gravity import GravityModel
 
 __all__ = [
@@ -359,21 +359,11 @@ def _inputs_within(  # pragma: no cover - compiled
     return math.isfinite(total) and ratio <= 1.0
 
 
-def _entry(kernel: Any) -> Callable[..., Any]:
-    """The compiled function of ``kernel``'s one signature, called without numba's dispatch.
-
-    Numba's dispatcher resolves the argument types at every call (about as long as one NumPy
-    operation); the entry point skips that and unboxes the arguments as the signature says.
-    It does not check them: only the laws call these, on arrays they made or checked
-    (float64 vectors of the right length: :meth:`ffn.control.law.LawBase.step`).
-    """
-    (signature,) = kernel.signatures
-    return kernel.overloads[signature].entry_point
-
-
-faithful_begin = _entry(_faithful_begin)
-faithful_middle = _entry(_faithful_middle)
-faithful_finish = _entry(_faithful_finish)
-faithful_shape = _entry(_faithful_shape)
-paper_step = _entry(_paper_step)
-inputs_within = _entry(_inputs_within)
+# entry points without numba's dispatch: only the laws call these, on arrays they made or
+# checked (float64 vectors of the right length: ffn.control.law.LawBase.step)
+faithful_begin = entry(_faithful_begin)
+faithful_middle = entry(_faithful_middle)
+faithful_finish = entry(_faithful_finish)
+faithful_shape = entry(_faithful_shape)
+paper_step = entry(_paper_step)
+inputs_within = entry(_inputs_within)

@@ -108,12 +108,13 @@ class BandLimits:
         #: Filter states: the high-pass's two rows, then the low-pass's two.
         self.state = np.zeros(4 * n)
         self.n = n
+        #: The kernel's flag of each limit that is on (1 the damping, 2 the force filter).
+        self.damping_flag = 1 if self.damping_corner_hz > 0 else 0
+        self.force_flag = 2 if self.force_filter_hz > 0 else 0
 
     def flags(self, force_gain: float) -> int:
         """The kernel's flags: 1 the damping, 2 the filtered force feedback (cf < 1)."""
-        damping = 1 if self.damping_corner_hz > 0 else 0
-        force = 2 if self.force_filter_hz > 0 and force_gain != 0.0 else 0
-        return damping | force
+        return self.damping_flag | (self.force_flag if force_gain != 0.0 else 0)
 
     def start(self, dq: np.ndarray) -> None:
         """States as after a long run at velocity ``dq`` with no external torque."""

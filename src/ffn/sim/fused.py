@@ -10,11 +10,10 @@ so the results are the same to the bit (IEEE products and sums, no fused multipl
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
-
 import numba
 import numpy as np
+
+from ffn._compiled import entry
 
 __all__ = ["FLOAT", "integrate", "is_vector", "net_torque", "ppi_torque"]
 
@@ -89,16 +88,6 @@ def _integrate(  # pragma: no cover - compiled
         q_next[j] = q[j] + dt * w
 
 
-def _entry(kernel: Any) -> Callable[..., Any]:
-    """The compiled function of ``kernel``'s one signature, without numba's type dispatch.
-
-    It does not check its arguments: callers pass float64 vectors of the arm's length only
-    (:func:`is_vector` tells), and fall back to NumPy otherwise.
-    """
-    (signature,) = kernel.signatures
-    return kernel.overloads[signature].entry_point
-
-
 #: The kernels' one dtype (``x.dtype is FLOAT`` tells a float64 array).
 FLOAT = np.dtype(float)
 
@@ -108,6 +97,8 @@ def is_vector(x: object, n: int) -> bool:
     return type(x) is np.ndarray and x.dtype is FLOAT and x.shape == (n,)
 
 
-ppi_torque = _entry(_ppi_torque)
-net_torque = _entry(_net_torque)
-integrate = _entry(_integrate)
+# entry points without numba's dispatch: callers pass float64 vectors of the arm's length
+# only (:func:`is_vector` tells), and fall back to NumPy otherwise
+ppi_torque = entry(_ppi_torque)
+net_torque = entry(_net_torque)
+integrate = entry(_integrate)

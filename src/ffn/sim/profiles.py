@@ -421,16 +421,15 @@ def profile_estimates(robot: Robot, prof: TruthProfile | str) -> Estimates:
     values = truth_values(robot, prof, Timing())
     seen = 1.0 / (1.0 + prof.ktau_error)  # a true torque as the monitor reports it
     fr = robot.friction
-    viscous = fr.viscous * math.exp(
-        -VISCOUS_TEMPERATURE_COEFFICIENT_PER_K * (prof.gear_temperature_c - REFERENCE_TEMPERATURE_C)
-    )
+    truth = _friction_law(robot, prof, values)
     friction: FrictionModel
-    if prof.friction == "lugre":
+    if isinstance(truth, LuGreFriction):  # its steady curve at the gears' start temperature
+        factor = 1.0 if truth.thermal is None else truth.thermal.viscous_factor
         friction = StribeckFriction.create_stribeck(
-            seen * viscous,
-            seen * fr.coulomb,
-            seen * values.static_friction,
-            prof.stribeck_velocity_rad_s,
+            seen * truth.viscous * factor,
+            seen * truth.coulomb,
+            seen * truth.static,
+            truth.stribeck_velocity,
             robot.nq,
             sign_band=fr.sign_band,
         )
