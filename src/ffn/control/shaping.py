@@ -17,10 +17,11 @@ that is a fraction of the joint's, and two parts of the law then act on the moto
   (0.3 % at 3 Hz for fc = 60 Hz).
 - **the external-torque feedback of cf < 1.** The model-free estimate Ktau qdd - M reads the
   motor's acceleration; above the gear mode that is (Ktau / J_m - 1) times too large, a loop
-  gain far above 1 at (1/cf - 1) = 0.9 (the KR 6 diverged in 6-27 ms into forcefree mode at
-  cf = 0.5 on every random draw). The law feeds back the estimate through a second-order
-  Butterworth low-pass at ``force_filter_hz``, so that the inertia is scaled over a hand's
-  band and not across the gear's modes.
+  gain far above 1 at (1/cf - 1) = 0.9 (the KR 6 diverged 6-27 ms into forcefree mode at
+  cf = 0.5 on all 30 random draws of the earlier Monte-Carlo, docs/robustness.md). The law
+  feeds back the estimate through a second-order Butterworth low-pass at
+  ``force_filter_hz``, so that the inertia is scaled over a hand's band and not across the
+  gear's modes.
 
 Both are off at a corner of 0 (the law before them: exact on the ``matched`` truth). A
 corner must lie below the controller's Nyquist frequency.
@@ -39,7 +40,7 @@ __all__ = ["DAMPING_CORNER_HZ", "FORCE_FILTER_HZ", "BandLimits"]
 #: 20x a hand's guiding motion (a few Hz), so that the damping left there is (3/60)^2 = 0.25 %
 #: of the servo's, and below the 90-100 Hz gear oscillation the law drove on the KR 6's
 #: shoulder in random truth draws. Picked from 30, 40, 60 and 100 Hz on 4-20 random draws
-#: (docs/robustness.md gives the figures): a choice measured on the truth side, said so.
+#: (docs/robustness.md; benchmarks/band_limits.py): a choice measured on the truth side.
 #: At controller periods where 60 Hz is past half the Nyquist frequency the corner is that.
 DAMPING_CORNER_HZ = 60.0
 #: Corner [Hz] of the low-pass on the model-free external-torque estimate of cf < 1. Chosen:
