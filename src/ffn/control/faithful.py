@@ -51,14 +51,17 @@ from ffn.control.law import LawBase, Needs
 from ffn.control.servo_model import (
     MAX_DELAY_PERIODS,
     OUTPUTS,
+    REST_TIME_CONSTANT_S,
     STATE,
     StateLayout,
     dot3,
     hermite_means,
     period_ends,
     period_means,
+    predict,
     probe_linear,
     reanchor,
+    rest_ahead,
 )
 from ffn.control.shaping import FORCE_FILTER_HZ, BandLimits
 from ffn.errors import ConfigurationError, ParameterError
@@ -127,6 +130,9 @@ class FaithfulLaw(LawBase):
             damping (ffn.control.shaping); None: the default, 0: off.
         force_filter_hz: the low-pass corner [Hz] of the external-torque feedback of
             cf < 1 (ffn.control.shaping); None: the default, 0: off.
+        rest_time_constant_s: the low-pass on the rest torque the prediction across a
+            reference delay uses [s] (:data:`~ffn.control.servo_model.REST_TIME_CONSTANT_S`);
+            0: off. Without a reference delay nothing is predicted and it does nothing.
 
     """
 
@@ -159,15 +165,20 @@ class FaithfulLaw(LawBase):
         average_start: bool = False,
         damping_corner_hz: float | None = None,
         force_filter_hz: float | None = None,
+        rest_time_constant_s: float = REST_TIME_CONSTANT_S,
     ) -> None:
         super().__init__(servo, estimates, cf=cf, cd=cd, cg=cg, timing=timing)
         self.reference_delay = whole("reference_delay", reference_delay, MAX_DELAY_PERIODS)
+        tr = scalar("rest_time_constant_s", rest_time_constant_s, nonnegative=True)
+        self.rest_time_constant_s = tr
+        self._rest_gain = -float(np.expm1(-self.period_s / tr)) if tr > 0 else 1.0
         self.monitor_delay = whole("monitor_delay", monitor_delay, MAX_DELAY_PERIODS)
         self.monitor_mix = scalar("monitor_mix", monitor_mix, nonnegative=True)
         if self.monitor_mix >= 1.0:
             raise ParameterError(f"monitor_mix must be in [0, 1), got {self.monitor_mix}")
         queued = self.monitor_delay + (1 if self.monitor_mix else 0)
-        self._layout = StateLayout(self.reference_delay, queued)
+        rest = bool(self.reference_delay) and tr > 0  # a filtered rest torque to keep
+        self._layout = StateLayout(self.reference_delay, queued, rest)
         self.max_force_gain = scalar("max_force_gain", max_force_gain, nonnegative=True)
         self.bias_gain = scalar("bias_gain", bias_gain, nonnegative=True)
         tm = vector("monitor_time_constant_s", monitor_time_constant_s, servo.n, positive=True)
@@ -327,7 +338,8 @@ class FaithfulLaw(LawBase):
         z_now, monitor_queue = reanchor(self, rows, (qd_prev, q, dq, acc), z_now, e_v_mean, mean_z)
         # with a transport delay, the reference chosen now acts d periods from now: the
         # local model predicts the state then, through the references already sent
-        q_ahead, dq_ahead, z_ahead = self._predict(rows, q, dq, z_now, rest)
+        r_ahead, kept = rest_ahead(self, rows, rest)
+        q_ahead, dq_ahead, z_ahead = predict(self, rows, (q, dq, z_now, r_ahead))
         # the momentum balance without friction and gravity (added by step): model-free,
         # Ktau acc - M; model-based, -M (step adds H qdd + h)
         tau_f_part = -mean if self.model_based else servo.ktau * acc - mean
@@ -340,7 +352,7 @@ class FaithfulLaw(LawBase):
         if lay.d:  # friction and gravity where the chosen reference will act
             dq_mid = dq_ahead + half * acc
             q_mid = q_ahead + half * dq_ahead + (0.5 * half * half) * acc
-        extra = ([q_ahead] if lay.d else []) + monitor_queue
+        extra = ([q_ahead] if lay.d else []) + monitor_queue + kept
         return np.stack(
             (
                 dq_mid,
@@ -358,21 +370,6 @@ class FaithfulLaw(LawBase):
                 *extra,
             )
         )
-
-    def _predict(
-        self, rows: np.ndarray, q: np.ndarray, dq: np.ndarray, z: np.ndarray, rest: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The local model's state after the references already sent but not yet used."""
-        lay = self._layout
-        e_end, v_end, z_end = self._ends
-        for i in range(lay.d):
-            reference = rows[lay.references + i]
-            x = (reference - q, dq, z)
-            e_next = dot3(e_end, x) + e_end[3] * rest
-            dq_next = dot3(v_end, x) + v_end[3] * rest
-            z = dot3(z_end, x) + z_end[3] * rest
-            q, dq = reference - e_next, dq_next
-        return q, dq, z
 
     def _step(self, q: np.ndarray, dq: np.ndarray, tau_monitor: np.ndarray) -> np.ndarray:
         # the arithmetic runs in compiled kernels (ffn.control.kernels), operation for

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ffn.control.servo_model import reanchor
+from ffn.control.servo_model import reanchor, rest_ahead
 from ffn.models.servo import ServoGains
 from ffn.timing import Timing
 
@@ -112,7 +112,8 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     e_v_mean = servo.kp * mean_e - mean_f
     z_now = z0 + law._dt_ti * law._steps * e_v_mean
     z_now, monitor_queue = reanchor(law, rows, (qd_prev, q, f_now, acc), z_now, e_v_mean, mean_z)
-    q_ahead, v_ahead, f_ahead, z_ahead = _predict(law, rows, (q, v_now, f_now, z_now, rest))
+    r_ahead, kept = rest_ahead(law, rows, rest)
+    q_ahead, v_ahead, f_ahead, z_ahead = _predict(law, rows, (q, v_now, f_now, z_now, r_ahead))
     tau_f_part = -mean if law.model_based else servo.ktau * acc - mean
     w = mdl.mean["tau"]
     e0_part = -(bias_now + w[1] * v_ahead + w[2] * f_ahead + w[3] * z_ahead + w[4] * rest) / w[0]
@@ -121,7 +122,7 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     if law._layout.d:
         dq_mid = v_ahead + half * acc
         q_mid = q_ahead + half * v_ahead + (0.5 * half * half) * acc
-    extra = ([q_ahead] if law._layout.d else []) + monitor_queue
+    extra = ([q_ahead] if law._layout.d else []) + monitor_queue + kept
     return np.stack(
         (
             dq_mid,

@@ -57,7 +57,8 @@ class FaithfulBuffer:
         out_rows: n-vectors of the step's linear part.
         constants: Coulomb and viscous friction, 1 / w0, the mean-velocity coefficient
             mv0, the monitor's scale and the gravity estimate's offset b, each (n,).
-        layout: (d, m, references, targets, monitor queue) of the state's layout, in rows.
+        layout: (d, tail, references, targets, monitor queue) of the state's layout, in rows
+            (tail: the rows after the targets, copied from the linear part's last rows).
         outputs: the linear part's rows before its queued ones (``OUTPUTS``).
 
     """
@@ -98,7 +99,7 @@ class FaithfulBuffer:
         return cls(
             law.n,
             lay.size,
-            outputs + (1 if lay.d else 0) + lay.m,
+            outputs + (1 if lay.d else 0) + lay.tail,
             (
                 friction.coulomb,
                 friction.viscous,
@@ -107,7 +108,7 @@ class FaithfulBuffer:
                 law.servo.monitor_scale,
                 law.gravity.b,
             ),
-            (lay.d, lay.m, lay.references, lay.targets, lay.monitor_queue),
+            (lay.d, lay.tail, lay.references, lay.targets, lay.monitor_queue),
             outputs,
         )
 
@@ -268,7 +269,7 @@ def _faithful_finish(  # pragma: no cover - compiled
     st, out, t1, dqm = idx[_STATE], idx[_OUT], idx[_T1], idx[_DQM]
     fric, target, e0, gprev = idx[_FRIC], idx[_TARGET], idx[_E0], idx[_GPREV]
     coul, visc, iw, grav = idx[_COUL], idx[_VISC], idx[_IW], idx[_GRAV]
-    d, m, refs, targets, mq = idx[_D], idx[_M], idx[_REFS], idx[_TARGETS], idx[_MQ]
+    d, tail, refs, targets, mq = idx[_D], idx[_M], idx[_REFS], idx[_TARGETS], idx[_MQ]
     ahead = st if d == 0 else out + idx[_QROW] * n
     for j in range(n):
         fm = buf[t1 + j] if given else buf[t1 + j] * buf[coul + j] + buf[visc + j] * buf[dqm + j]
@@ -291,8 +292,8 @@ def _faithful_finish(  # pragma: no cover - compiled
         for j in range(n):
             buf[st + (refs + d - 1) * n + j] = qd[j]
             buf[st + (targets + d - 1) * n + j] = buf[target + j]
-    queue = out + idx[_QUEUE] * n
-    for i in range(m * n):
+    queue = out + idx[_QUEUE] * n  # the tail: the monitor's queue, the filtered rest torque
+    for i in range(tail * n):
         buf[st + mq * n + i] = buf[queue + i]
 
 

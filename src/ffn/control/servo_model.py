@@ -19,14 +19,17 @@ from ffn.timing import Timing
 __all__ = [
     "MAX_DELAY_PERIODS",
     "OUTPUTS",
+    "REST_TIME_CONSTANT_S",
     "STATE",
     "StateLayout",
     "dot3",
     "hermite_means",
     "period_ends",
     "period_means",
+    "predict",
     "probe_linear",
     "reanchor",
+    "rest_ahead",
 ]
 
 
@@ -100,6 +103,15 @@ def period_ends(servo: ServoGains, timing: Timing) -> tuple[np.ndarray, np.ndarr
 STATE = ("q", "dq", "qd_prev", "q_prev", "dq_prev", "z0", "bias", "target_prev", "tau_s")
 #: Rows of FaithfulLaw.linear_part without delays.
 OUTPUTS = 12
+#: Time constant [s] of the low-pass on the rest torque r where the law predicts across a
+#: reference delay. r = Ktau acc - M reads the acceleration with the servo's nominal inertia
+#: Ktau; above an elastic gear's mode the servo moves the motor alone, a share s of that
+#: inertia (0.12 on a UR10 shoulder), so r holds (1/s - 1) times the servo's own torque
+#: change there, and predicting with it closes a loop of that gain: a disturbance observer
+#: must low-pass its estimate where its model is wrong. Chosen from measurements (docs/
+#: robustness.md, "The rest torque across a delay"): 2 ms stops the UR5, UR10 and TALOS arm
+#: tripping on ``typical``; 1 ms does not on the UR10.
+REST_TIME_CONSTANT_S = 0.002
 #: Longest delay the law predicts over [controller periods]. Chosen: 8, four times the
 #: two cycles that external-control interfaces add, far beyond any loop worth closing.
 MAX_DELAY_PERIODS = 8
@@ -111,20 +123,29 @@ class StateLayout:
     With a reference delay d: the references sent for the next d periods, then their
     targets (the oldest first; the slots qd_prev and target_prev of STATE hold the period
     just ended). With a monitor delay m: the modelled readings of the m periods not yet
-    reported, the oldest first.
+    reported, the oldest first. With ``rest`` (a reference delay and a rest filter): the
+    low-passed rest torque the prediction uses, last. The rows after the targets (the
+    ``tail``) are copied from the linear part's last rows at each step.
     """
 
-    def __init__(self, d: int, m: int) -> None:
+    def __init__(self, d: int, m: int, rest: bool = False) -> None:
         self.d, self.m = d, m
         self.references = len(STATE)
         self.targets = self.references + d
         self.monitor_queue = self.targets + d
-        self.size = self.monitor_queue + m
+        self.rest = self.monitor_queue + m if rest else None
+        self.tail = m + (1 if rest else 0)
+        self.size = self.monitor_queue + self.tail
 
     def fill_queues(
         self, state: np.ndarray, n: int, q: np.ndarray, tau_s: np.ndarray, z0: np.ndarray
     ) -> None:
-        """The queues of an arm at rest: references at q, targets the held torque."""
+        """The queues of an arm at rest: references at q, targets the held torque.
+
+        The filtered rest torque starts at -tau_s, the rest of an arm at rest (Ktau 0 - M).
+        """
+        if self.rest is not None:
+            state[self.rest * n : (self.rest + 1) * n] = -tau_s
         for i in range(self.d):
             state[(self.references + i) * n : (self.references + i + 1) * n] = q
             state[(self.targets + i) * n : (self.targets + i + 1) * n] = tau_s
@@ -139,7 +160,10 @@ class StateLayout:
         target: np.ndarray,
         monitor_queue: np.ndarray,
     ) -> None:
-        """Advance the queues by one period: the newest reference and target join."""
+        """Advance the queues by one period: the newest reference and target join.
+
+        ``monitor_queue``: the linear part's tail rows (the readings, the filtered rest).
+        """
         for start in (self.references, self.targets) if self.d else ():
             block = state[start * n : (start + self.d) * n]
             block[: (self.d - 1) * n] = block[n:].copy()
@@ -148,9 +172,44 @@ class StateLayout:
             state[last_ref : last_ref + n] = qd
             last_target = (self.targets + self.d - 1) * n
             state[last_target : last_target + n] = target
-        if self.m:
+        if self.tail:
             start = self.monitor_queue * n
-            state[start : start + self.m * n] = np.asarray(monitor_queue).ravel()
+            state[start : start + self.tail * n] = np.asarray(monitor_queue).ravel()
+
+
+def rest_ahead(law: Any, rows: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The rest torque the prediction across a reference delay uses, and the row it keeps.
+
+    Without a rest filter (``law._layout.rest`` None) that is ``rest`` itself; with one, the
+    first-order low-pass of gain ``law._rest_gain`` per period, held in the state's last row.
+    """
+    slot = law._layout.rest
+    if slot is None:
+        return rest, []
+    held = rows[slot]
+    now = held + law._rest_gain * (rest - held)
+    return now, [now]
+
+
+def predict(
+    law: Any, rows: np.ndarray, now: tuple[np.ndarray, ...]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The local model's (q, dq, z) after the references already sent but not yet used.
+
+    ``now`` is (q, dq, z, rest) at the step (FaithfulLaw.linear_part without a velocity
+    filter; ffn.control.filtered has its own).
+    """
+    q, dq, z, rest = now
+    lay = law._layout
+    e_end, v_end, z_end = law._ends
+    for i in range(lay.d):
+        reference = rows[lay.references + i]
+        x = (reference - q, dq, z)
+        e_next = dot3(e_end, x) + e_end[3] * rest
+        dq_next = dot3(v_end, x) + v_end[3] * rest
+        z = dot3(z_end, x) + z_end[3] * rest
+        q, dq = reference - e_next, dq_next
+    return q, dq, z
 
 
 def dot3(c: np.ndarray, x: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
