@@ -117,7 +117,8 @@ class ReferenceFaithful(FaithfulLaw):
         state[5 * n : 6 * n] = out[4]
         state[6 * n : 7 * n] = out[3]
         state[7 * n : 8 * n] = target if not lay.d else state[targets : targets + n]
-        lay.shift(state, n, qd, target, out[OUTPUTS + (1 if lay.d else 0) :])
+        meant = target - out[3] if lay.d else target  # a delayed slot: less the bias
+        lay.shift(state, n, qd, meant, out[OUTPUTS + (1 if lay.d else 0) :])
         self._ref_grav = grav
         return qd
 
@@ -136,6 +137,8 @@ class ReferenceFaithful(FaithfulLaw):
             return
         target = (sent - q_ahead - e0_part) / self._inv_w_e
         n, state, lay = self.n, self._ref_state, self._layout
+        if lay.d:
+            target = target - state[6 * n : 7 * n]
         ref_slot = 2 if not lay.d else lay.references + lay.d - 1
         target_slot = 7 if not lay.d else lay.targets + lay.d - 1
         state[ref_slot * n : (ref_slot + 1) * n] = sent

@@ -1,8 +1,7 @@
-"""The low-pass on the rest torque the faithful law predicts with across a reference delay."""
+"""The faithful law across a reference delay: the rest torque's low-pass, the correction's step."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -55,25 +54,43 @@ def test_bad_time_constant_names_the_value(kr6, value):
 
 
 def test_the_filter_keeps_an_elastic_arm_with_a_delay_stable():
-    """The UR10 (motor share 0.12 at its shoulder) on elastic gears and one period of
-    reference delay, otherwise `matched`: without the filter the shoulder's reference error
-    alternates in sign and grows until the supervisor trips it at 0.116 s; with it the arm
-    rests. Commissioned servo, the profile's own friction and gravity, no push."""
+    """The UR10 (motor share 0.12 at its shoulder) on `typical` (elastic gears, one period of
+    reference delay): without the filter the shoulder's reference error alternates in sign
+    and grows until the supervisor trips it at 0.038 s; with it the arm rests. Commissioned
+    servo, the profile's own friction and gravity, no push."""
     ur10 = ffn.load_robot("ur10")
-    prof = dataclasses.replace(
-        profile("matched"),
-        name="test",
-        reference_delay_periods=1,
-        physics="mujoco",
-        integrator="implicitfast",
-        physics_substeps=2,
-        gear_elasticity=True,
-    )
+    prof = profile("typical")
     model = commission(ur10, build_arm(ur10, prof)).arm_model(profile_estimates(ur10, prof))
     assert model.reference_delay == 1
     trips = {}
     for name, kw in (("off", {"rest_time_constant_s": 0.0}), ("on", {})):
         law = from_identification(model, cf=1.0, cd=0.0, cg=0.0, **kw)
         trips[name] = run_on_arm(build_arm(ur10, prof), law, 0.3, preroll_s=0.5).trip
-    assert trips["off"] is not None and trips["off"].time_s < 0.2, trips["off"]
+    assert trips["off"] is not None and trips["off"].time_s < 0.1, trips["off"]
     assert trips["on"] is None, trips["on"]
+
+
+@pytest.mark.parametrize("delay", [0, 1, 2])
+def test_the_correction_counts_itself_once_whatever_the_delay(kr6, delay):
+    """d(bias_now)/d(bias) is 1 - gain with a delay (the model's error less the correction
+    already carried), 1 without (the target slot is the target itself, the correction in
+    it): either way the step is bias + gain (c - bias), c the model's error."""
+    law = _law(kr6, reference_delay=delay, bias_gain=0.3)
+    n, size = kr6.nq, law._layout.size
+    state = np.random.default_rng(5).normal(size=size * n)
+    moved = state.copy()
+    moved[6 * n : 7 * n] += 1.0  # the bias row of STATE
+    change = law.linear_part(moved)[3] - law.linear_part(state)[3]
+    # a difference of two outputs up to 1e4 in size: round-off of 1e-12 of them
+    np.testing.assert_allclose(change, 0.7 if delay else 1.0, rtol=1e-9)
+
+
+def test_a_delayed_slot_holds_the_target_less_its_correction(kr6):
+    """After a compiled step the newest queued target is the step's target less its bias."""
+    law = _law(kr6, reference_delay=2)
+    law.step(np.array(kr6.home), np.zeros(kr6.nq), np.zeros(kr6.nq))
+    q = np.array(kr6.home) + 1e-3
+    law.step(q, np.full(kr6.nq, 0.01), np.full(kr6.nq, 0.5))
+    wb, n, lay = law._buffer, kr6.nq, law._layout
+    newest = wb.state[(lay.targets + lay.d - 1) * n : (lay.targets + lay.d) * n]
+    np.testing.assert_array_equal(newest, wb.target - wb.state[6 * n : 7 * n])

@@ -56,6 +56,7 @@ from ffn.control.servo_model import (
     StateLayout,
     dot3,
     hermite_means,
+    missed_torque,
     period_ends,
     period_means,
     predict,
@@ -329,8 +330,8 @@ class FaithfulLaw(LawBase):
         mean_e = qd_prev - (h[0] * q_prev + h[1] * dq_prev + h[2] * q + h[3] * dq)
         mean_z = dot3(self._mz, x) + self._mz[3] * rest
         mean = self._k * (servo.kp * mean_e - mean_dq + mean_z)
-        # what the local model got wrong, corrected over the next periods
-        bias_now = bias + self.bias_gain * (mean - target_prev)
+        # what the local model got wrong, corrected over the next periods (missed_torque)
+        bias_now = bias + self.bias_gain * missed_torque(self, mean, target_prev, bias)
         # the integral state now: the servo integrates e_v at every sample
         e_v_mean = servo.kp * mean_e - mean_dq
         z_now = z0 + self._dt_ti * self._steps * e_v_mean
@@ -490,6 +491,8 @@ class FaithfulLaw(LawBase):
             return
         target = (sent - q_ahead - e0_part) / self._inv_w_e
         n, state, lay = self.n, self._buffer.state, self._layout
+        if lay.d:  # a delayed period's slot holds the target less its correction
+            target = target - state[6 * n : 7 * n]
         ref_slot = 2 if not lay.d else lay.references + lay.d - 1
         target_slot = 7 if not lay.d else lay.targets + lay.d - 1
         state[ref_slot * n : (ref_slot + 1) * n] = sent

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ffn.control.servo_model import reanchor, rest_ahead
+from ffn.control.servo_model import missed_torque, reanchor, rest_ahead
 from ffn.models.servo import ServoGains
 from ffn.timing import Timing
 
@@ -108,7 +108,7 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     mean_z = mdl.dot(mdl.mean["z"], x)
     mean = law._k * (servo.kp * mean_e - mean_f + mean_z)
     mean_dq = (q - q_prev) / period  # the joint's mean velocity, for friction
-    bias_now = bias + law.bias_gain * (mean - target_prev)
+    bias_now = bias + law.bias_gain * missed_torque(law, mean, target_prev, bias)
     e_v_mean = servo.kp * mean_e - mean_f
     z_now = z0 + law._dt_ti * law._steps * e_v_mean
     z_now, monitor_queue = reanchor(law, rows, (qd_prev, q, f_now, acc), z_now, e_v_mean, mean_z)

@@ -291,7 +291,7 @@ def _faithful_finish(  # pragma: no cover - compiled
                 buf[st + start * n + i] = buf[st + start * n + n + i]
         for j in range(n):
             buf[st + (refs + d - 1) * n + j] = qd[j]
-            buf[st + (targets + d - 1) * n + j] = buf[target + j]
+            buf[st + (targets + d - 1) * n + j] = buf[target + j] - buf[out + 3 * n + j]
     queue = out + idx[_QUEUE] * n  # the tail: the monitor's queue, the filtered rest torque
     for i in range(tail * n):
         buf[st + mq * n + i] = buf[queue + i]

@@ -24,6 +24,7 @@ __all__ = [
     "StateLayout",
     "dot3",
     "hermite_means",
+    "missed_torque",
     "period_ends",
     "period_means",
     "predict",
@@ -121,10 +122,11 @@ class StateLayout:
     """Where each n-vector sits in the law's state: :data:`STATE`, then the queues.
 
     With a reference delay d: the references sent for the next d periods, then their
-    targets (the oldest first; the slots qd_prev and target_prev of STATE hold the period
-    just ended). With a monitor delay m: the modelled readings of the m periods not yet
-    reported, the oldest first. With ``rest`` (a reference delay and a rest filter): the
-    low-passed rest torque the prediction uses, last. The rows after the targets (the
+    targets less the correction each carried (the oldest first; the slots qd_prev and
+    target_prev of STATE hold the period just ended). With a monitor delay m: the modelled
+    readings of the m periods not yet reported, the oldest first. With ``rest`` (a
+    reference delay and a rest filter): the low-passed rest torque the prediction uses,
+    last. The rows after the targets (the
     ``tail``) are copied from the linear part's last rows at each step.
     """
 
@@ -175,6 +177,25 @@ class StateLayout:
         if self.tail:
             start = self.monitor_queue * n
             state[start : start + self.tail * n] = np.asarray(monitor_queue).ravel()
+
+
+def missed_torque(
+    law: Any, mean: np.ndarray, target_prev: np.ndarray, bias: np.ndarray
+) -> np.ndarray:
+    """What the local model got wrong, less the correction it already carries [N·m].
+
+    The servo delivered ``mean`` where the model meant target - bias_then. Without a delay
+    ``target_prev`` is the target and bias_then is ``bias``; with one the queue holds each
+    period's target less its correction (bias_then), so corrections made since, still on
+    their way, are not counted twice. Either way it is the model's error c less ``bias``, and
+    bias + gain (c - bias) moves towards c whatever the delay; correcting by the raw
+    difference instead is a delayed integrator, unstable at a gain of 0.5 from two periods
+    of delay on (docs/robustness.md, "The realisation error across a delay").
+    """
+    missed = mean - target_prev
+    if law._layout.d:
+        missed = missed - bias
+    return missed
 
 
 def rest_ahead(law: Any, rows: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
