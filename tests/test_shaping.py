@@ -11,11 +11,17 @@ from scipy import signal
 
 from ffn.control import from_identification
 from ffn.control.faithful import FaithfulLaw
-from ffn.control.shaping import DAMPING_CORNER_HZ, FORCE_FILTER_HZ, BandLimits
+from ffn.control.shaping import (
+    DAMPING_CORNER_HZ,
+    FORCE_FILTER_HZ,
+    BandLimits,
+    default_damping_corner,
+)
 from ffn.demo import demo_push
 from ffn.errors import ParameterError
 from ffn.ident import commission
 from ffn.sim import run_forcefree, true_estimates
+from ffn.sim.forces import Shifted
 from ffn.sim.profiles import build_arm, profile, profile_estimates
 from ffn.sim.run import run_on_arm
 from ffn.timing import Timing
@@ -73,6 +79,47 @@ def test_default_corner_is_capped_below_nyquist(mk3s):
     law = FaithfulLaw(mk3s.servo, true_estimates(mk3s), cf=1.0, cd=0.0, cg=0.0, timing=Timing(8e-3))
     assert law.bands.damping_corner_hz == pytest.approx(0.25 / 8e-3)  # half of Nyquist
     assert law.bands.force_filter_hz == FORCE_FILTER_HZ
+
+
+@pytest.mark.parametrize(("delay", "corner"), [(0, 60.0), (1, 60.0), (2, 40.0), (3, 30.0)])
+def test_default_corner_falls_with_a_longer_delay(mk3s, delay, corner):
+    """60 Hz up to one period of reference delay, then 2 / (d + 1) of it; a given corner stays."""
+    assert default_damping_corner(delay) == pytest.approx(corner)
+    law = FaithfulLaw(
+        mk3s.servo, true_estimates(mk3s), cf=1.0, cd=0.0, cg=0.0, reference_delay=delay
+    )
+    assert law.bands.damping_corner_hz == pytest.approx(corner)
+    given = FaithfulLaw(
+        mk3s.servo, true_estimates(mk3s), cf=1.0, cd=0.0, cg=0.0, reference_delay=delay,
+        damping_corner_hz=55.0,
+    )  # fmt: skip
+    assert given.bands.damping_corner_hz == 55.0
+
+
+def test_two_periods_of_delay_on_elastic_gears_run(kr6):
+    """The `matched` KR 6 with elastic gears and two periods of reference delay, demo push:
+    the default law runs at cf = 1 (commissioned servo, the profile's own estimates). With
+    the one-period corner of 60 Hz it trips (A2, 0.3-0.4 s in; A3 at 0.14-0.18 s before
+    the realisation error was measured against the model's intent)."""
+    prof = dataclasses.replace(
+        profile("matched"),
+        name="test",
+        reference_delay_periods=2,
+        physics="mujoco",
+        integrator="implicitfast",
+        physics_substeps=2,
+        gear_elasticity=True,
+    )
+    model = commission(kr6, build_arm(kr6, prof)).arm_model(profile_estimates(kr6, prof))
+    assert model.reference_delay == 2
+    push = demo_push(kr6)
+    trips = {}
+    for name, kw in (("60 Hz", {"damping_corner_hz": DAMPING_CORNER_HZ}), ("default", {})):
+        law = from_identification(model, cf=1.0, cd=0.0, cg=0.0, **kw)
+        arm = build_arm(kr6, prof, force=Shifted(push, 0.5))
+        trips[name] = run_on_arm(arm, law, 0.6, preroll_s=0.5).trip
+    assert trips["60 Hz"] is not None, "the 60 Hz corner no longer trips here"
+    assert trips["default"] is None, trips["default"]
 
 
 @pytest.mark.parametrize("value", [-1.0, 500.0, float("nan"), float("inf")])

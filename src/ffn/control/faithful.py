@@ -128,7 +128,7 @@ class FaithfulLaw(LawBase):
             noise-free monitor) trusts the first reading. :meth:`from_arm_model` turns it on
             where commissioning measured noise.
         damping_corner_hz: above this corner [Hz] the law keeps the servo's own velocity
-            damping (ffn.control.shaping); None: the default, 0: off.
+            damping (ffn.control.shaping); None: the delay's default, 0: off.
         force_filter_hz: the low-pass corner [Hz] of the external-torque feedback of
             cf < 1 (ffn.control.shaping); None: the default, 0: off.
         rest_time_constant_s: the low-pass on the rest torque the prediction across a
@@ -204,10 +204,10 @@ class FaithfulLaw(LawBase):
         self._k = servo.ktau * servo.kv
         self._dt_ti = self.servo_period_s / servo.ti
         self._inv_w_e = 1.0 / self._w[0]
-        #: The shaping's band limits (ffn.control.shaping).
-        self.bands = BandLimits(
-            self._k, self.period_s, damping_corner_hz, force_filter_hz, self.force_filter_default
-        )
+        self.bands = BandLimits(  # the shaping's band limits (ffn.control.shaping)
+            self._k, self.period_s, damping_corner_hz, force_filter_hz,
+            self.force_filter_default, self.reference_delay,
+        )  # fmt: skip
         self._prepare_kernels()
         self.reset()
         # the step's linear part as one matrix, probed column by column; it is affine in the

@@ -34,7 +34,7 @@ from scipy import signal
 
 from ffn.errors import ParameterError
 
-__all__ = ["DAMPING_CORNER_HZ", "FORCE_FILTER_HZ", "BandLimits"]
+__all__ = ["DAMPING_CORNER_HZ", "FORCE_FILTER_HZ", "BandLimits", "default_damping_corner"]
 
 #: Corner [Hz] above which the faithful law keeps the servo's velocity damping. Chosen: 60 Hz,
 #: 20x a hand's guiding motion (a few Hz), so that the damping left there is (3/60)^2 = 0.25 %
@@ -42,6 +42,8 @@ __all__ = ["DAMPING_CORNER_HZ", "FORCE_FILTER_HZ", "BandLimits"]
 #: shoulder in random truth draws. Picked from 30, 40, 60 and 100 Hz on 4-20 random draws
 #: (docs/robustness.md; benchmarks/band_limits.py): a choice measured on the truth side.
 #: At controller periods where 60 Hz is past half the Nyquist frequency the corner is that.
+#: With a reference delay of d >= 2 periods the default falls as 2 / (d + 1) (40 Hz at two):
+#: :func:`default_damping_corner`.
 DAMPING_CORNER_HZ = 60.0
 #: Corner [Hz] of the low-pass on the model-free external-torque estimate of cf < 1. Chosen:
 #: 5 Hz, above a hand's deliberate guiding motion (a few Hz), attenuating the estimate 360x
@@ -49,6 +51,18 @@ DAMPING_CORNER_HZ = 60.0
 #: 5 Hz on 4-20 random draws (2 and 5 Hz keep the same 18 of 20 KR 6 draws stable at
 #: cf = 0.5; 5 Hz costs the rigid MK3S less), docs/robustness.md.
 FORCE_FILTER_HZ = 5.0
+
+
+def default_damping_corner(reference_delay: int) -> float:
+    """The default damping corner [Hz] for a reference delay of ``reference_delay`` periods.
+
+    The law realises a target d + 1 periods after it measured what it is built from, so the
+    band where it can cancel the servo's damping faithfully shrinks as 1 / (d + 1): the
+    corner keeps (d + 1) f_c at its one-period value, 2 x 60 Hz, and is 60 Hz below that.
+    Measured, not derived (docs/robustness.md, "The realisation error across a delay"): on
+    the KR 6 with two periods of delay and elastic gears 60 Hz trips, 35-50 Hz do not.
+    """
+    return DAMPING_CORNER_HZ * min(1.0, 2.0 / (reference_delay + 1))
 
 
 def _corner(name: str, value: float | None, default: float, period_s: float) -> float:
@@ -72,11 +86,13 @@ class BandLimits:
         damping_gain: the servo's velocity damping Ktau Kv per joint [N·m·s/rad].
         period_s: the controller period [s].
         damping_corner_hz: the high-pass corner of the kept damping; None: the default
-            (:data:`DAMPING_CORNER_HZ`, at most half the Nyquist frequency); 0: off.
+            for ``reference_delay`` (:func:`default_damping_corner`, at most half the
+            Nyquist frequency); 0: off.
         force_filter_hz: the low-pass corner of the external torque's feedback; None:
             ``force_filter_default`` (the same cap); 0: off.
         force_filter_default: that default [Hz] (:data:`FORCE_FILTER_HZ`; a law whose
             estimate uses the arm's H has its own).
+        reference_delay: the law's reference delay [controller periods].
 
     """
 
@@ -87,11 +103,11 @@ class BandLimits:
         damping_corner_hz: float | None,
         force_filter_hz: float | None,
         force_filter_default: float = FORCE_FILTER_HZ,
+        reference_delay: int = 0,
     ) -> None:
         n = damping_gain.shape[0]
-        self.damping_corner_hz = _corner(
-            "damping_corner_hz", damping_corner_hz, DAMPING_CORNER_HZ, period_s
-        )
+        default = default_damping_corner(reference_delay)
+        self.damping_corner_hz = _corner("damping_corner_hz", damping_corner_hz, default, period_s)
         self.force_filter_hz = _corner(
             "force_filter_hz", force_filter_hz, force_filter_default, period_s
         )
