@@ -160,7 +160,7 @@ def test_demo_runs_on_the_typical_arm_by_default(tmp_path, capsys):
     assert "truth profile typical" in capsys.readouterr().out
     cf_one = [c for c in doc["cases"] if c["cf"] == 1.0]
     assert all(c["stable"] for c in cf_one)
-    # measured 0.040 and 0.043 (docs/robustness.md): the typical arm's effects cost 0.04
+    # measured 0.038 and 0.035 (docs/robustness.md): the typical arm's effects cost 0.04
     assert all(0.01 < c["nrmse"] < 0.1 for c in cf_one)
 
 
