@@ -126,8 +126,8 @@ class StateLayout:
     target_prev of STATE hold the period just ended). With a monitor delay m: the modelled
     readings of the m periods not yet reported, the oldest first. With ``rest`` (a
     reference delay and a rest filter): the low-passed rest torque the prediction uses,
-    last. The rows after the targets (the
-    ``tail``) are copied from the linear part's last rows at each step.
+    last. The rows after the targets (the ``tail``) are copied from the linear part's last
+    rows at each step.
     """
 
     def __init__(self, d: int, m: int, rest: bool = False) -> None:
