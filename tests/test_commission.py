@@ -121,3 +121,38 @@ def test_from_identification_builds_the_law_on_what_commissioning_measured(mk3s)
         from_identification("model.json", cf=1.0, cd=0.0, cg=0.0)
     with pytest.raises(ParameterError, match=r"reference_delay must be in 0\.\.8, got 9"):
         make_law("faithful", mk3s.servo, true_estimates(mk3s), cf=1, cd=0, cg=0, reference_delay=9)
+
+
+def _large_joint_gain_errors(robot, prof, prefilter_hz):
+    """Relative errors of commissioned Kp and Kv on joints 1-3 of the arm of ``prof``."""
+    from ffn.ident import CommissionConfig
+    from ffn.sim.profiles import build_arm
+
+    config = CommissionConfig(prefilter_hz=prefilter_hz)
+    c = commission(robot, build_arm(robot, prof), config=config)
+    d = robot.servo
+    kp = c.servo.kp / (d.kp * (1 + prof.kp_error)) - 1
+    kv = c.servo.kv / (d.kv * (1 + prof.kv_error)) - 1  # the monitor reads the drive's Ktau
+    return np.abs(kp[:3]), np.abs(kv[:3])
+
+
+def test_the_prefilter_takes_the_elastic_gears_ringing_out_of_the_gains():
+    """On the typical UR5 (elastic gears, a 0.5 ms velocity filter) the unfiltered fit reads
+    Kp 0.2-0.5 % low and Kv 0.5-1.6 % high on the large joints; through the 50 Hz
+    prefilter both are within 0.15 %."""
+    import ffn
+    from ffn.sim.profiles import profile
+
+    ur5, prof = ffn.load_robot("ur5"), profile("typical", 0)
+    kp, kv = _large_joint_gain_errors(ur5, prof, 0.0)
+    assert kp.max() > 2e-3 and kv.max() > 5e-3
+    kp, kv = _large_joint_gain_errors(ur5, prof, 50.0)
+    assert kp.max() < 1.5e-3 and kv.max() < 1.5e-3
+
+
+@pytest.mark.parametrize("corner", [-1.0, float("nan"), float("inf"), 500.0])
+def test_a_prefilter_corner_out_of_range_is_refused(mk3s, corner):
+    from ffn.ident import CommissionConfig
+
+    with pytest.raises(ParameterError, match=r"prefilter_hz must be finite, >= 0 and below"):
+        commission(mk3s, SimulatedArm(mk3s), config=CommissionConfig(prefilter_hz=corner))

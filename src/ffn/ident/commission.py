@@ -33,8 +33,10 @@ from ffn.errors import ParameterError
 from ffn.ident.motion import Driver, Recording
 from ffn.ident.servo_fit import (
     MAX_REFERENCE_DELAY,
+    PREFILTER_HZ,
     Hypothesis,
     ServoFit,
+    check_prefilter,
     filtered_means,
     fit_hypothesis,
     fit_servo,
@@ -91,6 +93,9 @@ class CommissionConfig:
     hold_max_s: float = 0.16
     #: Seed of the step sequences.
     seed: int = 1
+    #: Corner of the low-pass the gains are fitted through [Hz]; 0: none
+    #: (:data:`ffn.ident.servo_fit.PREFILTER_HZ`, where the choice is explained).
+    prefilter_hz: float = PREFILTER_HZ
 
 
 @dataclass(frozen=True, eq=False)
@@ -232,10 +237,15 @@ def commission(
         config: the experiment's settings.
         progress: called as progress(stage, done, total).
 
+    Raises:
+        ParameterError: a prefilter corner out of range (before the arm moves), or no
+            positive servo gains found.
+
     """
     cfg = CommissionConfig() if config is None else config
     period = float(arm.period_s)
     timing = Timing(period, Timing().servo_period_s if servo_period_s is None else servo_period_s)
+    check_prefilter(cfg.prefilter_hz, period)  # before the arm moves
     documented = robot.servo
     driver = Driver(arm, robot.lower_limits, robot.upper_limits)
     home = driver.qd.copy()
@@ -262,7 +272,12 @@ def commission(
     ranked = rank(rec, means, documented, timing)
     _, best, data = ranked[0]
     fits = fit_hypothesis(
-        data, documented, timing, best.monitor_sampling == "last", best.monitor_mix
+        data,
+        documented,
+        timing,
+        best.monitor_sampling == "last",
+        best.monitor_mix,
+        cfg.prefilter_hz,
     )
     servo = _gains(fits, documented, best)
     if progress is not None:

@@ -9,6 +9,7 @@ Levenberg-Marquardt (docs/commissioning.md).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +17,7 @@ import scipy.interpolate
 import scipy.optimize
 import scipy.signal
 
+from ffn.errors import ParameterError
 from ffn.ident.motion import Recording
 from ffn.models.servo import ServoGains
 from ffn.timing import MONITOR_SAMPLINGS, Timing
@@ -25,8 +27,10 @@ __all__ = [
     "MAX_REFERENCE_DELAY",
     "MONITOR_DELAYS",
     "MONITOR_MIXES",
+    "PREFILTER_HZ",
     "Hypothesis",
     "ServoFit",
+    "check_prefilter",
     "fit_hypothesis",
     "fit_servo",
     "fit_velocity_filter",
@@ -53,6 +57,17 @@ MONITOR_DELAYS = (0, 1)
 #: to 0.9: a current loop of 0.05-0.3 ms lags a 1 ms period's mean by 5-30 % of a period,
 #: and a delay of one to three 0.25 ms servo periods by 25-75 %.
 MONITOR_MIXES = tuple(0.05 * k for k in range(19))
+#: Corner of the zero-phase low-pass through which the gains are fitted [Hz] (0: none).
+#: The servo law holds at every frequency, but the servo's samples between two 1 ms
+#: recordings are reconstructed (a cubic through the end states, a spline), which is exact
+#: only for motion slow against the period. An elastic gear rings at tens to hundreds of Hz
+#: after every reference step; there the reconstruction's error is correlated with the
+#: regressors and biases the gains (measured on the ``typical`` UR5: Kp -0.2 to -0.5 %, K
+#: +0.5 to +1.6 % on the three large joints, against -0.04 to +0.01 % and +0.0 to +0.2 %
+#: with rigid gears). Fitting the band below the corner leaves that error out and costs only
+#: data. Chosen: 50 Hz, a tenth of the 1 ms period's 500 Hz band; 20-100 Hz gave the same
+#: gains to within 0.05 % on the UR5's and KR 6's large joints (docs/commissioning.md).
+PREFILTER_HZ = 50.0
 #: A last-sample reading is preferred to a period mean only if it explains the monitor this
 #: much better (residual ratio). Chosen: 0.8; the two differ by a fraction of the P part's
 #: ripple, which a lag or a fractional delay mimics, and a wrong "last" costs far more than
@@ -207,6 +222,7 @@ def fit_servo(
     *,
     last: bool = False,
     mix: float = 0.0,
+    prefilter_hz: float = PREFILTER_HZ,
 ) -> ServoFit:
     """Fit tau = K (Kp e - v + z), z' = (Kp e - v) / Ti, to one joint's period samples.
 
@@ -216,7 +232,15 @@ def fit_servo(
     Within a period z grows by (Kp e - v) Ts / Ti per servo sample, so the period mean sees
     (N - 1) / (2 N) of the period's growth and the last sample (N - 1) / N. A reading that
     lags by ``mix`` of a period holds (1 - mix) of its period and ``mix`` of the one before.
+    The residual is fitted through a zero-phase low-pass of corner ``prefilter_hz``
+    (:data:`PREFILTER_HZ`; 0: unfiltered); ``residual_rms`` is the unfiltered residual's.
+
+    Raises:
+        ParameterError: ``prefilter_hz`` negative, not finite, or not below half the
+            recording rate.
+
     """
+    prefilter = _prefilter(prefilter_hz, period_s, torque.shape[0])
     e, v = seen
     within = (substeps - 1.0) / substeps if last else (substeps - 1.0) / (2.0 * substeps)
     se = np.concatenate([[0.0], np.cumsum(mean[0])[:-1]]) * period_s
@@ -232,12 +256,16 @@ def fit_servo(
     g0, kp0, ti0 = start
     p0 = np.array([g0, kp0, 1.0 / ti0, float(np.mean(torque)) / g0])
     sol = scipy.optimize.least_squares(
-        lambda p: (model(p) - torque) / tau_scale, p0, x_scale=np.abs(p0) + 1e-9, method="lm"
+        lambda p: prefilter(model(p) - torque) / tau_scale,
+        p0,
+        x_scale=np.abs(p0) + 1e-9,
+        method="lm",
     )
     gain, kp, inv_ti = float(sol.x[0]), float(sol.x[1]), float(sol.x[2])
     resid = model(sol.x) - torque
+    fitted_resid = prefilter(resid)  # the residual the fit minimised: its Jacobian's scale
     dof = max(1, resid.size - 4)
-    sigma2 = float(resid @ resid) / dof
+    sigma2 = float(fitted_resid @ fitted_resid) / dof
     try:
         cov = np.linalg.inv(sol.jac.T @ sol.jac) * sigma2 / tau_scale**2
         std_g, std_kp, std_inv = (math.sqrt(max(cov[i, i], 0.0)) for i in range(3))
@@ -254,6 +282,39 @@ def fit_servo(
         residual_rms=float(np.sqrt(np.mean(resid**2))),
         torque_rms=float(np.std(fitted)) or 1.0,
     )
+
+
+def check_prefilter(corner_hz: float, period_s: float) -> None:
+    """Refuse a prefilter corner that is negative, not finite or not below half the rate.
+
+    Raises:
+        ParameterError: naming the corner and the range allowed.
+
+    """
+    nyquist = 0.5 / period_s
+    if not (isinstance(corner_hz, (int, float)) and math.isfinite(corner_hz)):
+        corner_ok = False
+    else:
+        corner_ok = 0.0 <= corner_hz < nyquist
+    if not corner_ok:
+        raise ParameterError(
+            f"prefilter_hz must be finite, >= 0 and below half the recording rate "
+            f"({nyquist:g} Hz), got {corner_hz!r}"
+        )
+
+
+def _prefilter(corner_hz: float, period_s: float, rows: int) -> Callable[[np.ndarray], np.ndarray]:
+    """The low-pass of :func:`fit_servo`: second-order Butterworth, forward and back.
+
+    The identity for a corner of 0.
+    """
+    check_prefilter(corner_hz, period_s)
+    nyquist = 0.5 / period_s
+    if corner_hz == 0.0:
+        return lambda x: x
+    b, a = scipy.signal.butter(2, corner_hz / nyquist)
+    pad = min(3 * max(len(a), len(b)), rows - 1)
+    return lambda x: np.asarray(scipy.signal.filtfilt(b, a, x, padlen=pad))
 
 
 def _regressors(
@@ -327,8 +388,9 @@ def fit_hypothesis(
     timing: Timing,
     last: bool,
     mix: float = 0.0,
+    prefilter_hz: float = PREFILTER_HZ,
 ) -> list[ServoFit]:
-    """The nonlinear fit of every joint under one hypothesis."""
+    """The nonlinear fit of every joint under one hypothesis (through the prefilter)."""
     e, v, e_mean, v_mean, torque = data
     return [
         fit_servo(
@@ -344,6 +406,7 @@ def fit_hypothesis(
             ),
             last=last,
             mix=mix,
+            prefilter_hz=prefilter_hz,
         )
         for j in range(documented.n)
     ]
