@@ -260,6 +260,11 @@ class FaithfulLaw(LawBase):
         A monitor that commissioning found noisy is averaged from the start (``average_start``).
         """
         noisy = model.noise_sigma is not None and bool(np.any(model.noise_sigma > 0))
+        measured: dict[str, Any] = {
+            "average_start": noisy,
+            "monitor_mix": model.monitor_mix,
+            "velocity_filter_s": model.velocity_filter_s,
+        }
         return cls(
             model.servo,
             model.estimates,
@@ -269,14 +274,7 @@ class FaithfulLaw(LawBase):
             timing=model.timing,
             reference_delay=model.reference_delay,
             monitor_delay=model.monitor_delay,
-            **(
-                {
-                    "average_start": noisy,
-                    "monitor_mix": model.monitor_mix,
-                    "velocity_filter_s": model.velocity_filter_s,
-                }
-                | tuning
-            ),
+            **(measured | tuning),
         )
 
     def _inertia_model(self) -> pin.Model | None:
