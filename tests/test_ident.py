@@ -193,3 +193,66 @@ def test_faithful_law_on_the_identified_kr6_meets_the_paper_cases_at_cf_one(kr6_
     result = run_demo(robot, law="faithful", estimates=ident.estimates(), cases=cases)
     for c in result.cases:
         assert c.stable and c.nrmse <= 0.05, (c.cf, c.cd, c.nrmse)
+
+
+# -- gravity on an arm whose joints stick ----------------------------------------------------
+
+
+def _gravity_errors(robot, sweep_rad):
+    """Worst |reading - true gravity| [N·m], averaged per posture, over three postures of
+    the sticking MK3S (its monitor noisy, as ``typical`` has it)."""
+    from ffn.ident import IdentifyConfig
+    from ffn.ident.procedure import _Experiment
+    from ffn.sim.profiles import build_arm, profile, profile_estimates
+
+    prof = profile("typical", 0)  # LuGre friction, static friction 1.3 Coulomb
+    exp = _Experiment(
+        robot, build_arm(robot, prof), IdentifyConfig(gravity_sweep_rad=sweep_rad), None
+    )
+    truth = profile_estimates(robot, prof).gravity
+    worst = 0.0
+    for offset in ((0.5, -0.4), (-0.3, 0.6), (0.9, 0.2)):
+        readings = exp.gravity_readings(robot.home + np.array(offset), 2.0)
+        error = np.mean([y - truth.torque(q) for q, y in readings], axis=0)  # noise averaged
+        worst = max(worst, float(np.abs(error).max()))
+    return worst
+
+
+def test_gravity_swept_through_a_posture_is_free_of_the_friction_a_hold_keeps(mk3s):
+    """Held, a sticking joint reads gravity plus what its friction kept (measured 1.13 N·m
+    at worst; its static friction is 1.35); swept up and back at 0.1 rad/s, the paired
+    readings are gravity to 0.013 N·m."""
+    assert _gravity_errors(mk3s, 0.0) > 0.5
+    assert _gravity_errors(mk3s, 0.06) < 0.04
+
+
+def test_a_line_move_cruises_every_joint_together(kr6):
+    from ffn.ident.motion import Driver
+    from ffn.sim import SimulatedArm
+
+    drv = Driver(SimulatedArm(kr6), kr6.lower_limits, kr6.upper_limits)
+    start = drv.qd.copy()
+    delta = np.linspace(-0.05, 0.1, kr6.nq)
+    rec = drv.line(start + delta, 0.1, 0.15)
+    share = (rec.qd - start) / delta
+    np.testing.assert_allclose(share, share[:, :1] * np.ones(kr6.nq), atol=1e-12)  # one line
+    np.testing.assert_allclose(rec.qd[-1], start + delta, atol=1e-15)
+    speed = np.abs(np.diff(rec.qd[:, -1])) / drv.period_s  # the furthest joint
+    assert speed.max() == pytest.approx(0.1, rel=2e-2)
+    with pytest.raises(ParameterError, match="away from the reference"):
+        drv.line(drv.qd, 0.1, 0.15)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("gravity_sweep_rad", -0.01),
+        ("gravity_sweep_rad", float("nan")),
+        ("gravity_sweep_speed", 0.0),
+    ],
+)
+def test_a_gravity_sweep_out_of_range_is_refused(field, value):
+    from ffn.ident import IdentifyConfig
+
+    with pytest.raises(ParameterError, match=field):
+        IdentifyConfig(**{field: value})

@@ -104,12 +104,8 @@ class Driver:
         """Keep the reference where it is for ``duration_s`` [s]."""
         return self._run(np.tile(self.qd, (self._steps(duration_s), 1)))
 
-    def ramp(self, joint: int, speed: float, distance: float, accel_s: float) -> Recording:
-        """Move one joint by ``distance`` [rad] at constant ``speed`` [rad/s].
-
-        The reference speed rises and falls along half-cosines of ``accel_s`` seconds; the
-        other joints hold. The sign of ``distance`` gives the direction.
-        """
+    def _cruise(self, speed: float, distance: float, accel_s: float) -> np.ndarray:
+        """Positions [rad] from 0 to ``|distance|``: half-cosine ramps around a cruise."""
         if speed <= 0 or accel_s <= 0:
             raise ParameterError(f"speed and accel_s must be > 0, got {speed}, {accel_s}")
         dt = self.period_s
@@ -125,9 +121,31 @@ class Driver:
         profile = np.concatenate([up, np.ones(n_cruise), up[::-1]]) * speed
         pos = np.cumsum(profile) * dt
         pos *= abs(distance) / pos[-1]  # land exactly on the end point
+        return pos
+
+    def ramp(self, joint: int, speed: float, distance: float, accel_s: float) -> Recording:
+        """Move one joint by ``distance`` [rad] at constant ``speed`` [rad/s].
+
+        The reference speed rises and falls along half-cosines of ``accel_s`` seconds; the
+        other joints hold. The sign of ``distance`` gives the direction.
+        """
+        pos = self._cruise(speed, distance, accel_s)
         refs = np.tile(self.qd, (pos.shape[0], 1))
         refs[:, joint] += math.copysign(1.0, distance) * pos
         return self._run(refs)
+
+    def line(self, target: np.ndarray, speed: float, accel_s: float) -> Recording:
+        """Move every joint along a straight line in joint space to ``target`` [rad].
+
+        The same speed profile as :meth:`ramp`, ``speed`` [rad/s] being the reference speed
+        of the joint that moves furthest; every joint cruises at constant speed together.
+        """
+        delta = np.asarray(target, dtype=float) - self.qd
+        length = float(np.abs(delta).max())
+        if length == 0.0:
+            raise ParameterError("a line move needs a target away from the reference")
+        share = self._cruise(speed, length, accel_s) / length
+        return self._run(self.qd + np.outer(share, delta))
 
     def cruise_window(self, rec: Recording, accel_s: float, skip_s: float) -> np.ndarray:
         """Mask of a ramp's samples at constant reference speed, ``skip_s`` after it began."""

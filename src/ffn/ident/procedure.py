@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ffn.errors import ParameterError
 from ffn.ident.commission import CommissionConfig, commission
 from ffn.ident.fits import (
     ExponentialFit,
@@ -70,6 +71,19 @@ class IdentifyConfig:
     settle_time_constants: float = 3.0
     #: Averaging window at the end of each hold [s].
     average_s: float = 0.5
+    #: Half-length of the slow sweep through each gravity posture [rad]; 0: a static hold
+    #: there instead. At rest a joint that sticks carries whatever torque its last motion
+    #: left in its friction, up to the static friction (measured on the ``typical`` MK3S:
+    #: 4.49 and 2.41 N·m at one posture after two approaches, around a true 3.72), so a
+    #: held reading is gravity plus an unknown; sliding at the same speed up and back, the
+    #: friction changes sign and the pair's mean is gravity (docs/identification.md).
+    #: Chosen: 60 mrad, which leaves 45 mrad (0.45 s) of both passes at constant speed after
+    #: the ramps and the friction passes' settling skip.
+    gravity_sweep_rad: float = 0.06
+    #: Speed of that sweep [rad/s]: the slowest eq. (3) pass speed, five times the 0.02
+    #: rad/s Stribeck velocity of the truth profiles, so the friction is the sliding one; the
+    #: Coriolis terms (v^2, not cancelled) are 1e-2 of an inertia in N·m.
+    gravity_sweep_speed: float = 0.1
     #: Peak reference speed of posture moves [rad/s].
     move_speed: float = 1.0
     #: Shortest posture move [s].
@@ -94,6 +108,17 @@ class IdentifyConfig:
     stribeck_window_s: float = 0.3
     #: Seed of the candidate postures.
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        """Refuse a gravity sweep that is negative, not finite, or without a speed."""
+        for name in ("gravity_sweep_rad", "gravity_sweep_speed"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ParameterError(f"{name} must be finite and >= 0, got {value!r}")
+        if self.gravity_sweep_rad > 0 and not self.gravity_sweep_speed > 0:
+            raise ParameterError(
+                f"gravity_sweep_speed must be > 0 with a sweep, got {self.gravity_sweep_speed!r}"
+            )
 
 
 def _envelope(robot: Robot, cfg: IdentifyConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -154,6 +179,55 @@ class _Experiment:
         s = self.servo
         p_part = s.ktau * s.kv * (s.kp * (rec.qd - rec.q) - rec.dq)
         return rec.monitor * s.monitor_scale - p_part
+
+    def gravity_readings(
+        self, center: np.ndarray, hold_s: float
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(q [rad], joint torque [N·m]) pairs whose torque is gravity at q.
+
+        With :attr:`IdentifyConfig.gravity_sweep_rad` 0, one steady reading after a hold at
+        ``center``. Otherwise every joint sweeps through ``center`` at constant speed, up
+        and back along the same line; where both passes cruise, each sample of the first is
+        paired with the second at the same place along the line (the mean of every joint's
+        offset) and the two torques averaged: the sliding friction, odd in the velocity,
+        cancels, and so does the monitor's offset from the P-PI split.
+        """
+        cfg = self.cfg
+        if cfg.gravity_sweep_rad == 0:
+            self.move(center)
+            return [self.steady_reading(hold_s)]
+        start = center - cfg.gravity_sweep_rad
+        self.move(start)
+        self.driver.hold(0.1)
+        up = self.driver.line(
+            center + cfg.gravity_sweep_rad, cfg.gravity_sweep_speed, cfg.friction_accel_s
+        )
+        self.driver.hold(0.1)
+        back = self.driver.line(start, cfg.gravity_sweep_speed, cfg.friction_accel_s)
+        scale = self.robot.servo.monitor_scale
+        passes = []
+        for rec in (up, back):
+            w = self.driver.cruise_window(rec, cfg.friction_accel_s, cfg.friction_skip_s)
+            passes.append((np.mean(rec.q[w] - center, axis=1), rec.q[w], rec.monitor[w] * scale))
+        (s_up, q_up, y_up), (s_back, q_back, y_back) = passes
+        order = np.argsort(s_back)
+        inside = np.flatnonzero((s_up >= s_back.min()) & (s_up <= s_back.max()))
+        out = []
+        for k in inside:
+            at = s_up[k]
+            q_other = np.array(
+                [np.interp(at, s_back[order], q_back[order, j]) for j in range(center.size)]
+            )
+            y_other = np.array(
+                [np.interp(at, s_back[order], y_back[order, j]) for j in range(center.size)]
+            )
+            out.append((0.5 * (q_up[k] + q_other), 0.5 * (y_up[k] + y_other)))
+        if not out:
+            raise ParameterError(
+                f"the gravity sweep of {cfg.gravity_sweep_rad} rad at "
+                f"{cfg.gravity_sweep_speed} rad/s leaves no samples where both passes cruise"
+            )
+        return out
 
     def steady_reading(self, hold_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Hold, then average q and the joint torque [N·m] over the hold's last window."""
@@ -235,17 +309,15 @@ def _gravity(
     q_fit, y_fit = [], []
     for i, k in enumerate(order):
         exp.tick("gravity", i, total)
-        exp.move(fit_q[k])
-        q, y = exp.steady_reading(hold_s)
-        q_fit.append(q)
-        y_fit.append(y)
+        for q, y in exp.gravity_readings(fit_q[k], hold_s):  # each pair its own equation
+            q_fit.append(q)
+            y_fit.append(y)
     q_held, y_held = [], []
     for i, q_cmd in enumerate(sweep):
         exp.tick("gravity", count + i, total)
-        exp.move(q_cmd)
-        q, y = exp.steady_reading(hold_s)
-        q_held.append(q)
-        y_held.append(y)
+        readings = exp.gravity_readings(q_cmd, hold_s)  # one held-out point: their mean
+        q_held.append(np.mean([q for q, _ in readings], axis=0))
+        y_held.append(np.mean([y for _, y in readings], axis=0))
     exp.tick("gravity", total, total)
     gfit = fit_gravity([reg(q) for q in q_fit], y_fit)
     measured = np.array(y_held)
