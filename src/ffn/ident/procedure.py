@@ -29,6 +29,7 @@ from ffn.ident.fits import (
 )
 from ffn.ident.motion import Driver, Recording
 from ffn.ident.results import FrictionJoint, HeldOut, Identification
+from ffn.ident.sweep import pair_passes
 from ffn.interface import RobotInterface
 from ffn.models.gravity import GravityRegressor
 from ffn.models.servo import ServoGains
@@ -189,8 +190,7 @@ class _Experiment:
         ``center``. Otherwise every joint sweeps through ``center`` at constant speed, up
         and back along the same line; where both passes cruise, each sample of the first is
         paired with the second at the same place along the line (the mean of every joint's
-        offset) and the two torques averaged: the sliding friction, odd in the velocity,
-        cancels, and so does the monitor's offset from the P-PI split.
+        offset) and the two torques averaged (:func:`~ffn.ident.sweep.pair_passes`).
         """
         cfg = self.cfg
         if cfg.gravity_sweep_rad == 0:
@@ -204,24 +204,9 @@ class _Experiment:
         )
         self.driver.hold(0.1)
         back = self.driver.line(start, cfg.gravity_sweep_speed, cfg.friction_accel_s)
-        scale = self.robot.servo.monitor_scale
-        passes = []
-        for rec in (up, back):
-            w = self.driver.cruise_window(rec, cfg.friction_accel_s, cfg.friction_skip_s)
-            passes.append((np.mean(rec.q[w] - center, axis=1), rec.q[w], rec.monitor[w] * scale))
-        (s_up, q_up, y_up), (s_back, q_back, y_back) = passes
-        order = np.argsort(s_back)
-        inside = np.flatnonzero((s_up >= s_back.min()) & (s_up <= s_back.max()))
-        out = []
-        for k in inside:
-            at = s_up[k]
-            q_other = np.array(
-                [np.interp(at, s_back[order], q_back[order, j]) for j in range(center.size)]
-            )
-            y_other = np.array(
-                [np.interp(at, s_back[order], y_back[order, j]) for j in range(center.size)]
-            )
-            out.append((0.5 * (q_up[k] + q_other), 0.5 * (y_up[k] + y_other)))
+        skip = (cfg.friction_accel_s, cfg.friction_skip_s)
+        windows = (self.driver.cruise_window(up, *skip), self.driver.cruise_window(back, *skip))
+        out = pair_passes(up, back, windows, center, self.robot.servo.monitor_scale)
         if not out:
             raise ParameterError(
                 f"the gravity sweep of {cfg.gravity_sweep_rad} rad at "
