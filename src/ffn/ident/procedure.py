@@ -29,7 +29,7 @@ from ffn.ident.fits import (
 )
 from ffn.ident.motion import Driver, Recording
 from ffn.ident.results import FrictionJoint, HeldOut, Identification
-from ffn.ident.sweep import pair_passes
+from ffn.ident.sweep import onto, pair_passes
 from ffn.interface import RobotInterface
 from ffn.models.gravity import GravityRegressor
 from ffn.models.servo import ServoGains
@@ -83,7 +83,8 @@ class IdentifyConfig:
     gravity_sweep_rad: float = 0.06
     #: Speed of that sweep [rad/s]: the slowest eq. (3) pass speed, five times the 0.02
     #: rad/s Stribeck velocity of the truth profiles, so the friction is the sliding one; the
-    #: Coriolis terms (v^2, not cancelled) are 1e-2 of an inertia in N·m.
+    #: Coriolis terms do not cancel (quadratic in v), of order v^2 = 1e-2 (rad/s)^2 times the
+    #: inertia's derivatives (an estimate, not measured).
     gravity_sweep_speed: float = 0.1
     #: Peak reference speed of posture moves [rad/s].
     move_speed: float = 1.0
@@ -379,11 +380,8 @@ def _paired(
     sj = exp.robot.servo.monitor_scale[j]
     qp, mp, dp = plus.q[wp, j], sj * plus.monitor[wp, j], plus.dq[wp, j]
     qn, mn, dn = minus.q[wn, j], sj * minus.monitor[wn, j], minus.dq[wn, j]
-    order = np.argsort(qn)
-    inside = (qp >= qn.min()) & (qp <= qn.max())
-    m_back = np.interp(qp[inside], qn[order], mn[order])
-    d_back = np.interp(qp[inside], qn[order], dn[order])
-    return wp, wn, 0.5 * (dp[inside] - d_back), 0.5 * (mp[inside] - m_back)
+    inside, back = onto(qp, qn, np.column_stack([mn, dn]))
+    return wp, wn, 0.5 * (dp[inside] - back[:, 1]), 0.5 * (mp[inside] - back[:, 0])
 
 
 def _stribeck(exp: _Experiment, fast: list[FrictionJoint]) -> list[FrictionJoint]:

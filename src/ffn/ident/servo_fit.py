@@ -65,8 +65,8 @@ MONITOR_MIXES = tuple(0.05 * k for k in range(19))
 #: regressors and biases the gains (measured on the ``typical`` UR5: Kp -0.2 to -0.5 %, K
 #: +0.5 to +1.6 % on the three large joints, against -0.04 to +0.01 % and +0.0 to +0.2 %
 #: with rigid gears). Fitting the band below the corner leaves that error out and costs only
-#: data. Chosen: 50 Hz, a tenth of the 1 ms period's 500 Hz band; 20-100 Hz gave the same
-#: gains to within 0.05 % on the UR5's and KR 6's large joints (docs/commissioning.md).
+#: data. Chosen: 50 Hz, a tenth of the 1 ms period's 500 Hz band; 20 and 100 Hz gave the
+#: UR5's and KR 6's large-joint gains to within 0.06 % of 50 Hz's (docs/commissioning.md).
 PREFILTER_HZ = 50.0
 #: A last-sample reading is preferred to a period mean only if it explains the monitor this
 #: much better (residual ratio). Chosen: 0.8; the two differ by a fraction of the P part's
@@ -292,11 +292,8 @@ def check_prefilter(corner_hz: float, period_s: float) -> None:
 
     """
     nyquist = 0.5 / period_s
-    if not (isinstance(corner_hz, (int, float)) and math.isfinite(corner_hz)):
-        corner_ok = False
-    else:
-        corner_ok = 0.0 <= corner_hz < nyquist
-    if not corner_ok:
+    real = isinstance(corner_hz, (int, float)) and math.isfinite(corner_hz)
+    if not (real and 0.0 <= corner_hz < nyquist):
         raise ParameterError(
             f"prefilter_hz must be finite, >= 0 and below half the recording rate "
             f"({nyquist:g} Hz), got {corner_hz!r}"

@@ -13,7 +13,22 @@ import numpy as np
 
 from ffn.ident.motion import Recording
 
-__all__ = ["pair_passes"]
+__all__ = ["onto", "pair_passes"]
+
+
+def onto(at: np.ndarray, places: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``values`` (rows per place) interpolated at each of ``at`` inside the places' range.
+
+    Returns the mask of ``at`` inside that range and the interpolated rows there (linear,
+    ``np.interp`` per column). How two passes over the same stretch are paired.
+    """
+    if places.size == 0:
+        return np.zeros(at.shape, dtype=bool), values[:0]
+    order = np.argsort(places)
+    inside = (at >= places.min()) & (at <= places.max())
+    x, rows = places[order], values[order]
+    cols = [np.interp(at[inside], x, rows[:, j]) for j in range(rows.shape[1])]
+    return inside, np.column_stack(cols) if cols else rows[:0]
 
 
 def pair_passes(
@@ -27,19 +42,14 @@ def pair_passes(
 
     ``windows`` masks each pass's samples at constant speed. A sample's place along the line
     is the mean of its joints' offsets from ``center``; ``back`` is interpolated to each
-    place of ``up`` inside its own range, and positions and torques are averaged.
+    place of ``up`` inside its own range (:func:`onto`), and positions and torques averaged.
     """
-    s_up = np.mean(up.q[windows[0]] - center, axis=1)
-    s_back = np.mean(back.q[windows[1]] - center, axis=1)
     q_up, q_back = up.q[windows[0]], back.q[windows[1]]
     y_up = up.monitor[windows[0]] * monitor_scale
     y_back = back.monitor[windows[1]] * monitor_scale
-    order = np.argsort(s_back)
-    inside = (s_up >= s_back.min()) & (s_up <= s_back.max()) if s_back.size else s_up < 0
-    at = s_up[inside]
+    s_up, s_back = np.mean(q_up - center, axis=1), np.mean(q_back - center, axis=1)
     n = center.shape[0]
-    q_other = np.column_stack([np.interp(at, s_back[order], q_back[order, j]) for j in range(n)])
-    y_other = np.column_stack([np.interp(at, s_back[order], y_back[order, j]) for j in range(n)])
-    q_mean = 0.5 * (q_up[inside] + q_other)
-    y_mean = 0.5 * (y_up[inside] + y_other)
+    inside, other = onto(s_up, s_back, np.hstack([q_back, y_back]))
+    q_mean = 0.5 * (q_up[inside] + other[:, :n])
+    y_mean = 0.5 * (y_up[inside] + other[:, n:])
     return list(zip(q_mean, y_mean, strict=True))
