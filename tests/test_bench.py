@@ -52,6 +52,9 @@ ROW_KEYS = [
     "cf_realised",  # issue 10: the cf the law realised
     "servo_profile",  # issue 11: the truth profile the arm ran (bench --servo-profile)
     "draw_seed",  # ... and the seed of its draw (--servo-profile random --draws N)
+    "worst_joint",  # issue 11: which joint sets nrmse,
+    "loaded_nrmse",  # ... the nrmse over the joints the push loads past their friction,
+    "unloaded_joints",  # ... and the moving joints it does not
 ]
 # ... and of the document around them.
 DOC_KEYS = [
@@ -372,15 +375,15 @@ def test_compare_matches_rows_with_a_saved_run(tmp_path, capsys):
 def test_summary_counts_runs_within_the_issues_bounds():
     rest = {"scenario": "rest", "measure": "drift"}
     rows = [
-        _row(nrmse=0.01),
-        _row(nrmse=0.03),
+        _row(nrmse=0.01, loaded_nrmse=0.01),
+        _row(nrmse=0.03, loaded_nrmse=0.06),
         _row(nrmse=None, stable=False),
         _row(drift_mm=0.2, **rest),
         _row(drift_mm=3.0, **rest),
     ]
     lines = bench.summary_lines(rows)
-    assert lines[2] == "| paper | tip-push | 3 | 2/3 | 2/3 | 1/3 | trips | - | - | - |"
-    assert lines[3] == "| paper | rest | 2 | 2/2 | - | - | - | 1/2 | 3 | - |"
+    assert lines[2] == "| paper | tip-push | 3 | 2/3 | 2/3 | 1/3 | trips | 1/3 | - | - | - |"
+    assert lines[3] == "| paper | rest | 2 | 2/2 | - | - | - | - | 1/2 | 3 | - |"
 
 
 def test_plots_one_png_per_robot_with_a_trip_marker(tmp_path):

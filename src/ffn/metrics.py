@@ -5,10 +5,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from ffn.records import Trajectory
+from ffn.robot import Robot
 
-__all__ = ["STILL_JOINT_FRACTION", "max_tip_error_mm", "nrmse", "peak_tip_displacement_mm"]
+__all__ = [
+    "STILL_JOINT_FRACTION",
+    "joint_nrmse",
+    "loaded_nrmse",
+    "max_tip_error_mm",
+    "nrmse",
+    "peak_push_torque",
+    "peak_tip_displacement_mm",
+]
 
 #: A joint whose ideal RMS travel is below this fraction of the largest joint's is left out
 #: of the worst-joint nrmse. Chosen: such a joint barely moves in eq. (6), and dividing by
@@ -34,8 +44,60 @@ def nrmse(real: Trajectory, ideal: Trajectory) -> float:
     ref = np.sqrt(np.mean((ideal.q[:k] - ideal.q[0]) ** 2, axis=0))
     if ref.max() <= 1e-12:
         return float(err.max())
+    return float(np.nanmax(joint_nrmse(real, ideal)))
+
+
+def joint_nrmse(real: Trajectory, ideal: Trajectory) -> np.ndarray:
+    """Each joint's RMS(q_real - q_ideal) / RMS(q_ideal - q0); NaN for a still joint.
+
+    Still: below :data:`STILL_JOINT_FRACTION` of the largest joint's travel, or every joint
+    when eq. (6) does not move at all. :func:`nrmse` is the largest of these. A run that
+    tripped gives infinity on the moving joints.
+    """
+    k = _common(real, ideal)
+    err = np.sqrt(np.mean((real.q[:k] - ideal.q[:k]) ** 2, axis=0))
+    ref = np.sqrt(np.mean((ideal.q[:k] - ideal.q[0]) ** 2, axis=0))
+    out = np.full(err.shape, np.nan)
+    if ref.max() <= 1e-12:
+        return out
     moving = ref >= STILL_JOINT_FRACTION * ref.max()
-    return float(np.max(err[moving] / ref[moving]))
+    out[moving] = err[moving] / ref[moving] if real.stable else np.inf
+    return out
+
+
+def peak_push_torque(robot: Robot, traj: Trajectory, frame: str | None = None) -> np.ndarray:
+    """Largest |J(q)^T f| per joint over ``traj`` [N·m]: the torque its force puts on each joint.
+
+    ``traj.force`` acting at the origin of ``frame`` (the robot's tip frame if None), through
+    that frame's world-aligned linear Jacobian, as the simulator applies it.
+    """
+    model = robot.model
+    data = model.createData()
+    fid = robot.tip_frame_id if frame is None else robot.frame_id(frame)
+    peak = np.zeros(robot.nq)
+    for q, f in zip(traj.q, traj.force, strict=True):
+        if not f.any():
+            continue
+        jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        tau = np.reshape(jac, (6, robot.nq))[:3].T @ f
+        np.maximum(peak, np.abs(tau), out=peak)
+    return peak
+
+
+def loaded_nrmse(
+    robot: Robot, real: Trajectory, ideal: Trajectory, frame: str | None = None
+) -> tuple[float | None, np.ndarray]:
+    """The nrmse over the joints the force loads, and which joints those are (a mask).
+
+    Loaded: moving in eq. (6) (:func:`joint_nrmse`) and pushed, at some time, by at least
+    the robot file's Coulomb friction (:func:`peak_push_torque`). A joint the force loads
+    less moves in eq. (6) by the other joints' coupling, or the friction that (1 - cd)
+    removes; on an arm, its own friction holds it and its motor's torque, which is all a
+    sensorless law reads, does not see the push (docs/robustness.md). None: no such joint.
+    """
+    per = joint_nrmse(real, ideal)
+    loaded = ~np.isnan(per) & (peak_push_torque(robot, ideal, frame) >= robot.friction.coulomb)
+    return (float(per[loaded].max()) if loaded.any() else None), loaded
 
 
 def max_tip_error_mm(real: Trajectory, ideal: Trajectory) -> float:

@@ -261,6 +261,10 @@ class Row:
             own (``reference_outside_limits``, ``events``, ...); None for other rows.
         servo_profile: the truth profile the arm ran.
         draw_seed: a random profile's seed, else None.
+        worst_joint: the joint (1-based) whose error sets ``nrmse``, or None.
+        loaded_nrmse: the nrmse over the joints the push loads by at least their Coulomb
+            friction (ffn.metrics.loaded_nrmse), or None.
+        unloaded_joints: the joints (1-based) that eq. (6) moves but the push loads less.
 
     """
 
@@ -297,6 +301,9 @@ class Row:
     safety: SafetyFigures | None = None
     servo_profile: str = "matched"
     draw_seed: int | None = None
+    worst_joint: int | None = None
+    loaded_nrmse: float | None = None
+    unloaded_joints: tuple[int, ...] = ()
 
     @property
     def key(self) -> RowKey:

@@ -53,8 +53,8 @@ def summary_lines(rows: Sequence[Row]) -> list[str]:
     """
     lines = [
         "| law | scenario | runs | stable | nrmse <= 0.05 | nrmse <= 0.02 | worst nrmse "
-        "| drift < 1 mm | worst drift [mm] | came to rest |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| loaded nrmse <= 0.05 | drift < 1 mm | worst drift [mm] | came to rest |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for law, scenario in dict.fromkeys((r.law, r.scenario) for r in rows):
         sub = [r for r in rows if r.law == law and r.scenario == scenario]
@@ -70,13 +70,15 @@ def _summary_cells(sub: Sequence[Row]) -> list[str]:
     if measure in ("fidelity", "settle"):
         values = [r.nrmse for r in stable if r.nrmse is not None]
         worst = f"{max(values):.3g}" if len(values) == n else "trips" if values else "-"
+        loaded = [r.loaded_nrmse for r in stable if r.loaded_nrmse is not None]
         cells += [
             f"{sum(v <= NRMSE_BOUND for v in values)}/{n}",
             f"{sum(v <= NRMSE_GOAL for v in values)}/{n}",
             worst,
+            f"{sum(v <= NRMSE_BOUND for v in loaded)}/{n}",
         ]
     else:
-        cells += ["-", "-", "-"]
+        cells += ["-", "-", "-", "-"]
     if measure == "drift":
         drifts = [r.drift_mm for r in stable if r.drift_mm is not None]
         cells += [

@@ -19,7 +19,13 @@ from ffn.bench.records import Row, Task, Trace
 from ffn.bench.safety_runs import run_safety
 from ffn.bench.suite import SafetyScenario, robot_model
 from ffn.demo import realised_cf
-from ffn.metrics import max_tip_error_mm, nrmse, peak_tip_displacement_mm
+from ffn.metrics import (
+    joint_nrmse,
+    loaded_nrmse,
+    max_tip_error_mm,
+    nrmse,
+    peak_tip_displacement_mm,
+)
 from ffn.records import Estimates, Trajectory
 from ffn.robot import Robot
 from ffn.sim import ForceSource, run_forcefree, run_ideal
@@ -92,6 +98,7 @@ def _row(
     settle = scenario.measure == "settle"
     residual = _residual_speed_mm_s(real) if settle and real.stable else math.nan
     ideal_residual = _residual_speed_mm_s(ideal) if settle else math.nan
+    worst, loaded, unloaded = _joints(robot, force, real, ideal, ideal_moves)
     return Row(
         robot=robot.name,
         law=task.law,
@@ -134,7 +141,28 @@ def _row(
         ),
         servo_profile=task.servo_profile,
         draw_seed=task.draw_seed,
+        worst_joint=worst,
+        loaded_nrmse=loaded,
+        unloaded_joints=unloaded,
     )
+
+
+def _joints(
+    robot: Robot,
+    force: ForceSource | None,
+    real: Trajectory,
+    ideal: Trajectory,
+    ideal_moves: bool,
+) -> tuple[int | None, float | None, tuple[int, ...]]:
+    """The worst joint, the loaded joints' nrmse and the unloaded moving joints (1-based)."""
+    if force is None or not ideal_moves or not real.stable:
+        return None, None, ()
+    per = joint_nrmse(real, ideal)
+    if np.isnan(per).all():
+        return None, None, ()
+    value, loaded = loaded_nrmse(robot, real, ideal, force.frame)
+    unloaded = tuple(int(j) + 1 for j in np.flatnonzero(~np.isnan(per) & ~loaded))
+    return int(np.nanargmax(per)) + 1, None if value is None else _finite(value), unloaded
 
 
 @cache
