@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ffn.control import from_identification, make_law
+from ffn.control.servo_model import REST_TIME_CONSTANT_S
 from ffn.demo import demo_push
 from ffn.errors import ConfigurationError, ParameterError
 from ffn.ident import commission
@@ -94,7 +95,9 @@ def test_the_law_told_the_delays_follows_eq6(mk3s, d, m):
     """One period of transport delay costs nrmse 0.29 unpredicted; predicted, below 0.005.
 
     The law runs without its damping corner (ffn.control.shaping), whose own cost on this
-    rigid arm (0.003) is not the delays': the test is about predicting them.
+    rigid arm (0.003) is not the delays', and with the one-period rest filter (2 ms): the
+    test is about predicting the delays. The default from two periods on (50 ms, for elastic
+    gears) lags the push's torque on this rigid arm: 0.025 measured, checked below 0.05.
     """
     push, est = demo_push(mk3s), true_estimates(mk3s)
     results = []
@@ -102,10 +105,16 @@ def test_the_law_told_the_delays_follows_eq6(mk3s, d, m):
         arm = DelayedArm(SimulatedArm(mk3s, force=push), d, m)
         delays = {"reference_delay": d, "monitor_delay": m} if told else {}
         delays["damping_corner_hz"] = 0.0
+        delays["rest_time_constant_s"] = REST_TIME_CONSTANT_S
         law = make_law("faithful", mk3s.servo, est, cf=1.0, cd=0.0, cg=0.0, **delays)
         results.append(_fidelity(mk3s, arm, law, push))
     assert results[0] > 0.2
     assert results[1] < 0.005
+    if d > 1:  # the default rest filter's cost where the arm is rigid
+        delays.pop("rest_time_constant_s")
+        law = make_law("faithful", mk3s.servo, est, cf=1.0, cd=0.0, cg=0.0, **delays)
+        arm = DelayedArm(SimulatedArm(mk3s, force=push), d, m)
+        assert _fidelity(mk3s, arm, law, push) < 0.05
 
 
 def test_from_identification_builds_the_law_on_what_commissioning_measured(mk3s):

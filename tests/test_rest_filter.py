@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -10,11 +11,14 @@ import pytest
 import ffn
 from ffn.control import from_identification
 from ffn.control.faithful import FaithfulLaw
-from ffn.control.servo_model import OUTPUTS, REST_TIME_CONSTANT_S
+from ffn.control.servo_model import OUTPUTS, REST_TIME_CONSTANT_LONG_S, REST_TIME_CONSTANT_S
+from ffn.demo import demo_push
 from ffn.errors import ParameterError
 from ffn.ident import commission
-from ffn.sim import true_estimates
-from ffn.sim.profiles import build_arm, profile, profile_estimates
+from ffn.metrics import nrmse
+from ffn.sim import run_ideal, true_estimates
+from ffn.sim.forces import Shifted
+from ffn.sim.profiles import build_arm, profile, profile_estimates, truth_friction
 from ffn.sim.run import run_on_arm
 
 
@@ -45,6 +49,7 @@ def test_no_row_without_a_delay_or_with_the_filter_off(kr6):
     assert off._layout.rest is None and off._layout.tail == off._layout.m
     assert off.linear_part(np.ones(off._layout.size * kr6.nq)).shape[0] == OUTPUTS + 1
     assert _law(kr6, reference_delay=1).rest_time_constant_s == REST_TIME_CONSTANT_S
+    assert _law(kr6, reference_delay=2).rest_time_constant_s == REST_TIME_CONSTANT_LONG_S
 
 
 @pytest.mark.parametrize("value", [-1e-3, math.nan, math.inf])
@@ -94,3 +99,26 @@ def test_a_delayed_slot_holds_the_target_less_its_correction(kr6):
     wb, n, lay = law._buffer, kr6.nq, law._layout
     newest = wb.state[(lay.targets + lay.d - 1) * n : (lay.targets + lay.d) * n]
     np.testing.assert_array_equal(newest, wb.target - wb.state[6 * n : 7 * n])
+
+
+def test_two_periods_of_delay_take_the_longer_filter():
+    """The UR10 on `typical` with two periods of reference delay, the demo push at
+    (1, 0.5, 0): with the one-period time constant (2 ms) its shoulder's loop through the rest
+    torque grows until the supervisor trips it within 0.05 s of the push; with the default
+    from two periods on (50 ms) it follows eq. (6) (0.053 measured). Commissioned servo, the
+    profile's own friction and gravity."""
+    ur10 = ffn.load_robot("ur10")
+    prof = dataclasses.replace(profile("typical"), name="two periods", reference_delay_periods=2.0)
+    model = commission(ur10, build_arm(ur10, prof)).arm_model(profile_estimates(ur10, prof))
+    assert model.reference_delay == 2
+    push = demo_push(ur10)
+    runs = {}
+    for name, kw in (("short", {"rest_time_constant_s": REST_TIME_CONSTANT_S}), ("default", {})):
+        law = from_identification(model, cf=1.0, cd=0.5, cg=0.0, **kw)
+        arm = build_arm(ur10, prof, force=Shifted(push, 0.5))
+        runs[name] = run_on_arm(arm, law, 0.3, preroll_s=0.5)
+    assert runs["short"].trip is not None and runs["short"].trip.time_s < 0.1, runs["short"].trip
+    assert runs["default"].trip is None, runs["default"].trip
+    ideal = run_ideal(ur10, cf=1.0, cd=0.5, cg=0.0, duration_s=0.3, force=push,
+                      friction=truth_friction(ur10, prof))  # fmt: skip
+    assert nrmse(runs["default"], ideal) < 0.1

@@ -51,7 +51,6 @@ from ffn.control.law import LawBase, Needs
 from ffn.control.servo_model import (
     MAX_DELAY_PERIODS,
     OUTPUTS,
-    REST_TIME_CONSTANT_S,
     STATE,
     StateLayout,
     dot3,
@@ -63,6 +62,7 @@ from ffn.control.servo_model import (
     probe_linear,
     reanchor,
     rest_ahead,
+    rest_time_constant,
 )
 from ffn.control.shaping import FORCE_FILTER_HZ, BandLimits
 from ffn.errors import ConfigurationError, ParameterError
@@ -132,8 +132,9 @@ class FaithfulLaw(LawBase):
         force_filter_hz: the low-pass corner [Hz] of the external-torque feedback of
             cf < 1 (ffn.control.shaping); None: the default, 0: off.
         rest_time_constant_s: the low-pass on the rest torque the prediction across a
-            reference delay uses [s] (:data:`~ffn.control.servo_model.REST_TIME_CONSTANT_S`);
-            0: off. Without a reference delay nothing is predicted and it does nothing.
+            reference delay uses [s]; None: the delay's default
+            (:func:`~ffn.control.servo_model.rest_time_constant`), 0: off. Without a
+            reference delay nothing is predicted and it does nothing.
 
     """
 
@@ -166,11 +167,11 @@ class FaithfulLaw(LawBase):
         average_start: bool = False,
         damping_corner_hz: float | None = None,
         force_filter_hz: float | None = None,
-        rest_time_constant_s: float = REST_TIME_CONSTANT_S,
+        rest_time_constant_s: float | None = None,
     ) -> None:
         super().__init__(servo, estimates, cf=cf, cd=cd, cg=cg, timing=timing)
         self.reference_delay = whole("reference_delay", reference_delay, MAX_DELAY_PERIODS)
-        tr = scalar("rest_time_constant_s", rest_time_constant_s, nonnegative=True)
+        tr = rest_time_constant(self.reference_delay, rest_time_constant_s)
         self.rest_time_constant_s = tr
         self._rest_gain = -float(np.expm1(-self.period_s / tr)) if tr > 0 else 1.0
         self.monitor_delay = whole("monitor_delay", monitor_delay, MAX_DELAY_PERIODS)

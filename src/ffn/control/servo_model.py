@@ -13,12 +13,14 @@ from typing import Any
 
 import numpy as np
 
+from ffn._validate import scalar
 from ffn.models.servo import ServoGains
 from ffn.timing import Timing
 
 __all__ = [
     "MAX_DELAY_PERIODS",
     "OUTPUTS",
+    "REST_TIME_CONSTANT_LONG_S",
     "REST_TIME_CONSTANT_S",
     "STATE",
     "StateLayout",
@@ -31,6 +33,7 @@ __all__ = [
     "probe_linear",
     "reanchor",
     "rest_ahead",
+    "rest_time_constant",
 ]
 
 
@@ -104,15 +107,37 @@ def period_ends(servo: ServoGains, timing: Timing) -> tuple[np.ndarray, np.ndarr
 STATE = ("q", "dq", "qd_prev", "q_prev", "dq_prev", "z0", "bias", "target_prev", "tau_s")
 #: Rows of FaithfulLaw.linear_part without delays.
 OUTPUTS = 12
-#: Time constant [s] of the low-pass on the rest torque r where the law predicts across a
-#: reference delay. r = Ktau acc - M reads the acceleration with the servo's nominal inertia
-#: Ktau; above an elastic gear's mode the servo moves the motor alone, a share s of that
-#: inertia (0.12 on a UR10 shoulder), so r holds (1/s - 1) times the servo's own torque
+#: Time constant [s] of the low-pass on the rest torque r where the law predicts across one
+#: period of reference delay. r = Ktau acc - M reads the acceleration with the servo's nominal
+#: inertia Ktau; above an elastic gear's mode the servo moves the motor alone, a share s of
+#: that inertia (0.12 on a UR10 shoulder), so r holds (1/s - 1) times the servo's own torque
 #: change there, and predicting with it closes a loop of that gain: a disturbance observer
 #: must low-pass its estimate where its model is wrong. Chosen from measurements (docs/
 #: robustness.md, "The rest torque across a delay"): 2 ms stops the UR5, UR10 and TALOS arm
-#: tripping on ``typical``; 1 ms does not on the UR10.
+#: tripping on ``typical``; 1 ms does not on the UR10; 50 ms costs fidelity there (the UR10
+#: (1, 0.5, 0) demo push 0.018 -> 0.028, the KR 6 (1, 0, 0) 0.086 -> 0.128).
 REST_TIME_CONSTANT_S = 0.002
+#: The same from two periods of reference delay on [s]. The loop closes over one more period,
+#: so its phase turns twice as fast and a low-pass must cut its gain at a lower frequency.
+#: Chosen from measurements (docs/robustness.md, "The rest torque across two periods"): the
+#: UR10 on ``typical`` with two periods of delay trips at 2 and 8 ms, runs at 20 ms and more;
+#: on ``harsh`` it needs 50 ms at (1, 0, 0); the KR 6's random draws 90 and 91 (a 1.67-period
+#: delay, commissioned as 2) run at 50 ms.
+REST_TIME_CONSTANT_LONG_S = 0.05
+
+
+def rest_time_constant(reference_delay: int, value: float | None = None) -> float:
+    """The rest filter's time constant [s]: ``value``, checked, or the delay's default.
+
+    The default for ``reference_delay`` periods is :data:`REST_TIME_CONSTANT_S` up to one,
+    :data:`REST_TIME_CONSTANT_LONG_S` from two on. ParameterError for a negative or
+    non-finite ``value``.
+    """
+    if value is None:
+        return REST_TIME_CONSTANT_S if reference_delay <= 1 else REST_TIME_CONSTANT_LONG_S
+    return scalar("rest_time_constant_s", value, nonnegative=True)
+
+
 #: Longest delay the law predicts over [controller periods]. Chosen: 8, four times the
 #: two cycles that external-control interfaces add, far beyond any loop worth closing.
 MAX_DELAY_PERIODS = 8
