@@ -554,6 +554,17 @@ def test_a_non_finite_command_resets_the_law_instead_of_poisoning_it(mk3s, est):
     assert "dq=[1.0, 0.0]" in str(err.value) and "the law was reset" in str(err.value)
 
 
+def test_a_non_finite_steady_command_resets_the_faithful_law(mk3s, est):
+    """The fused step's own test of its result (ffn.control.fused), past the first step."""
+    law = make_law("faithful", mk3s.servo, est, cf=1.0, cd=0.0, cg=0.0)
+    q, _, mon = _rest(mk3s)
+    law.step(q, [1.0, 0.0], mon)
+    law.set_coefficients(1.0, 1e300, 0.0)  # the target (1 - cd) tau_d: qd^2 overflows
+    with pytest.raises(ParameterError, match="computed a reference that is not finite") as err:
+        law.step(q, [1.0, 0.0], mon)
+    assert "the law was reset" in str(err.value)
+
+
 # -- the controller stays sane ------------------------------------------------------------
 
 

@@ -4,9 +4,19 @@ Each reference below is the NumPy code the kernels replaced, kept as the specifi
 laws' references and the simulator's must come out the same to the bit, through delays,
 monitor mixes, velocity filters, the start's running mean, a model-based estimate, the
 exact sign, amends and resets. No timing here (docs/performance.md has the figures).
+
+The faithful law's steady steps with eq. (3)'s friction (ffn.control.fused) sum their two
+matrix products row by row in column order and take the C library's tanh, where NumPy's
+BLAS sums in its own blocks and NumPy has its own tanh. The reference does the same on
+those steps (:func:`in_order`, :func:`libm_tanh`), and the law must still equal it to the
+bit; that these two primitives agree with NumPy's within their round-off is checked on
+their own (test_fused_primitives_agree_with_numpy_within_round_off), since a difference
+in the last bit, fed back through the law's state, grows over a replay as any
+perturbation of the state does and says nothing more about the step.
 """
 
 import dataclasses
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -38,8 +48,29 @@ class RisingFriction(FrictionModel):
         return tau
 
 
+def in_order(matrix, vector):
+    """``matrix @ vector`` with each row's products summed left to right (the fused order)."""
+    total = np.zeros(matrix.shape[0])
+    for c in range(matrix.shape[1]):
+        total += matrix[:, c] * vector[c]
+    return total
+
+
+def libm_tanh(x):
+    """tanh of each element by the C library (Python's math.tanh; numba calls the same)."""
+    return np.array([math.tanh(v) for v in np.ravel(x)]).reshape(np.shape(x))
+
+
 class ReferenceFaithful(FaithfulLaw):
-    """FaithfulLaw's step as NumPy operations (the form before ffn.control.kernels)."""
+    """FaithfulLaw's step as NumPy operations (the form before ffn.control.kernels).
+
+    On a steady step (past the start, k >= max(start_steps, 1)) with eq. (3)'s own
+    friction, the matrix products are :func:`in_order`'s and tanh is :func:`libm_tanh`.
+    ``operands``, if a list, collects each such step's (matrix, vector) products and tanh
+    arguments.
+    """
+
+    operands = None
 
     def reset(self) -> None:
         super().reset()
@@ -47,6 +78,30 @@ class ReferenceFaithful(FaithfulLaw):
         self._ref_grav = np.zeros(self.n)
         self._ref_parts = None
         self._ref_bands = np.zeros((4, self.n))
+        self._ordered = False
+
+    def _product(self, matrix, vector):
+        if self.operands is not None and self._ordered:
+            self.operands.append(("product", matrix, vector.copy()))
+        return in_order(matrix, vector) if self._ordered else matrix @ vector
+
+    def _friction(self, dq):
+        model = self.friction
+        if not self._ordered:
+            return model.torque(dq)
+        inv_band = model._inv_band
+        if inv_band and self.operands is not None:
+            self.operands.append(("tanh", dq * inv_band))
+        sgn = libm_tanh(dq * inv_band) if inv_band else np.sign(dq)
+        sgn *= model.coulomb
+        sgn += model.viscous * dq
+        return sgn
+
+    def _gravity(self, q):
+        return (
+            self._product(self.gravity.regressor.full(q).reshape(self.n, -1), self._gravity_pi)
+            + self.gravity.b
+        )
 
     def _step(self, q, dq, tau_monitor):
         tau_s = self.servo.monitor_scale * tau_monitor
@@ -66,15 +121,17 @@ class ReferenceFaithful(FaithfulLaw):
             state[8 * n : 9 * n] = tau_s
         k = self._steps_done
         self._steps_done = k + 1
+        plain = type(self.friction) is FrictionModel
+        self._ordered = plain and k >= max(self.start_steps, 1)
         if k < self.start_steps and k > 0:
             gain = np.maximum(1.0 / (k + 1), self._monitor_gain)
             out = (self._at_zero @ state).reshape(-1, n)
             out += (self._per_gain @ state).reshape(-1, n) * gain
         else:
-            out = (self._linear @ state).reshape(-1, n)
-        frictions = self.friction.torque(out[:2])
+            out = self._product(self._linear, state).reshape(-1, n)
+        frictions = self._friction(out[:2])
         fric = frictions[0]
-        grav = self.gravity.torque(out[2])
+        grav = self._gravity(out[2])
         target = (1.0 - self.cd) * fric
         target += (1.0 - self.cg) * grav
         shape = self.bands.flags(self.force_gain)
@@ -103,7 +160,7 @@ class ReferenceFaithful(FaithfulLaw):
                 delta += self.force_gain * y
             target += delta
             e0 += self._inv_w_e * delta
-        fric_mean = self.friction.torque(self._mv[0] * e0 + out[7])
+        fric_mean = self._friction(self._mv[0] * e0 + out[7])
         delta = (1.0 - self.cd) * (fric_mean - fric)
         target += delta
         e0 += self._inv_w_e * delta
@@ -183,6 +240,12 @@ CASES = {
     "last-4ms": ("faithful", 0.8, 0.3, 0.1, {"monitor_delay": 1}, Timing(4e-3, 2.5e-4, "last")),
     "model": ("faithful-model", 0.5, 0.5, 0.2, {}, Timing()),
 }
+# the tuned cases again without the start's running mean (it lasts 200 steps at 1 ms, past
+# this replay's reset): their steady steps, which ffn.control.fused computes
+CASES |= {
+    f"{case}-steady": (*CASES[case][:4], dict(CASES[case][4], average_start=False), Timing())
+    for case in ("delays", "mix", "filter", "all")
+}
 REFERENCES = {"paper": ReferencePaper, "faithful": ReferenceFaithful}
 
 
@@ -199,7 +262,8 @@ def _estimate_variants(robot):
 
 def _pair(robot, est, case):
     law, cf, cd, cg, tuning, timing = CASES[case]
-    tuning = dict(tuning, average_start=True) if law.startswith("faithful") and tuning else tuning
+    if law.startswith("faithful") and tuning:
+        tuning = {"average_start": True, **tuning}
     kw = {"cf": cf, "cd": cd, "cg": cg, "timing": timing}
     if law == "faithful-model":
         fast = make_law(law, robot.servo, est, model=robot.model, **kw)
@@ -245,6 +309,8 @@ def test_compiled_laws_equal_their_numpy_form_bit_for_bit(recorded, case):
         fast, ref = _pair(robot, est, case)
         for i in range(run.q.shape[0]):
             mon = run.tau_monitor[i] + 0.01 * rng.normal(size=robot.nq)
+            if i == 100:  # every joint within its limit, the sum of squares not: served
+                mon = 0.9 * fast.monitor_limit
             qd = fast.step(run.q[i], run.dq[i], mon)
             assert np.array_equal(qd, ref.step(run.q[i], run.dq[i], mon)), (case, i)
             if hasattr(ref, "external_torque_estimate"):
@@ -257,6 +323,39 @@ def test_compiled_laws_equal_their_numpy_form_bit_for_bit(recorded, case):
             if i == 150:
                 fast.reset()
                 ref.reset()
+
+
+def test_fused_primitives_agree_with_numpy_within_round_off(recorded):
+    """The fused step's two primitives against NumPy's, on the operands of a replay.
+
+    A sum of m products computed in any order, with or without fused multiply-adds, is
+    within gamma_m sum(|a_i x_i|) of the exact sum, gamma_m = m u / (1 - m u), u = 2^-53
+    (Higham, Accuracy and Stability of Numerical Algorithms, section 3.1): in_order's and
+    NumPy's BLAS's are within twice that of each other. The C library's tanh is within 2
+    ulp of the exact value (glibc's table of known errors gives 2 for double tanh; 1.97
+    measured against long double on 200000 arguments) and NumPy's within 2 too (1.17
+    measured): within 4 ulp of each other (3 measured).
+    """
+    robot, run = recorded
+    u = 2.0**-53
+    for est in list(_estimate_variants(robot).values())[:2]:  # eq. (3)'s friction
+        for case in ("faithful", "all-steady"):
+            _, ref = _pair(robot, est, case)
+            ref.operands = []
+            for i in range(run.q.shape[0]):
+                ref.step(run.q[i], run.dq[i], run.tau_monitor[i])
+            assert len(ref.operands) >= 2 * (run.q.shape[0] - 1)  # every steady step's two
+            for kind, *ops in ref.operands:
+                if kind == "product":
+                    matrix, vector = ops
+                    m = matrix.shape[1]
+                    bound = 2.0 * m * u / (1.0 - m * u) * (np.abs(matrix) @ np.abs(vector))
+                    assert np.all(np.abs(in_order(matrix, vector) - matrix @ vector) <= bound)
+                else:
+                    (x,) = ops
+                    assert np.all(
+                        np.abs(libm_tanh(x) - np.tanh(x)) <= 4 * np.spacing(np.abs(np.tanh(x)))
+                    )
 
 
 class ReferenceServo(PPIServo):

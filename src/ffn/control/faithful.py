@@ -38,6 +38,7 @@ all of this and measures it.
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar
 
 import numpy as np
@@ -45,23 +46,17 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from ffn._validate import scalar, vector, whole
-from ffn.control import filtered, kernels
+from ffn.control import filtered, fused, kernels, servo_model
 from ffn.control.filtered import FilteredModel
 from ffn.control.law import LawBase, Needs
 from ffn.control.servo_model import (
     MAX_DELAY_PERIODS,
     OUTPUTS,
-    STATE,
     StateLayout,
-    dot3,
     hermite_means,
-    missed_torque,
     period_ends,
     period_means,
-    predict,
     probe_linear,
-    reanchor,
-    rest_ahead,
     rest_time_constant,
 )
 from ffn.control.shaping import FORCE_FILTER_HZ, BandLimits
@@ -147,6 +142,7 @@ class FaithfulLaw(LawBase):
     _monitor_gain: np.ndarray  # the monitor's re-anchoring gain per step (probe_linear sets it)
     #: The force filter's corner [Hz] when none is given (ffn.control.shaping).
     force_filter_default: ClassVar[float] = FORCE_FILTER_HZ
+    _checks_itself = True  # LawBase's tests of the inputs and the result: in _step
 
     def __init__(
         self,
@@ -217,16 +213,23 @@ class FaithfulLaw(LawBase):
         self._at_zero, self._per_gain, self._linear = probe_linear(self, tm)
         #: Steps over which the monitor's gain falls as 1 / (k + 1) to its steady value.
         self.start_steps = int(np.ceil(1.0 / self._monitor_gain.min())) if average_start else 0
+        # the steady step with eq. (3)'s friction, from this step on: two compiled calls
+        plain = self._plain_friction and self._buffer.set_linear(self._linear)
+        self._fused_from: float = max(self.start_steps, 1) if plain else math.inf
 
     def _prepare_kernels(self) -> None:
         """The compiled step's buffer and constants (ffn.control.kernels)."""
-        self._buffer = kernels.FaithfulBuffer.for_law(self, OUTPUTS)
-        self._inv_band: float = self.friction._inv_band  # type: ignore[attr-defined]
-        self._extra = np.zeros(2 * self.n)
         # eq. (10) as GravityModel.torque computes it, Y(q) pi + b, on the law's own data
         self._gravity_model, self._gravity_data, self._gravity_pi = kernels.gravity_parts(
             self.gravity
         )
+        wb = self._buffer = kernels.FaithfulBuffer.for_law(self, OUTPUTS)
+        self._inv_band: float = self.friction._inv_band  # type: ignore[attr-defined]
+        # the estimate's extra terms and the band limits' arrays: the buffer's, which
+        # ffn.control.fused reads
+        self._extra = wb.extra
+        wb.fz[:], wb.coef[:] = self.bands.state, self.bands.coef
+        self.bands.state, self.bands.coef = wb.fz, wb.coef
         self._zero = np.zeros(self.n)
         self._flat_regressor = self.n == 1
         self._plain_friction = type(self.friction) is FrictionModel  # the kernels' eq. (3)
@@ -297,81 +300,55 @@ class FaithfulLaw(LawBase):
     def linear_part(self, state: np.ndarray) -> np.ndarray:
         """Everything the step computes linearly from ``state`` (:class:`_Layout` order).
 
-        Returns (12 + [1 if a reference delay] + monitor delay, n) rows. With a velocity
-        filter, :func:`ffn.control.filtered.linear_part` computes the same rows.
-
-        The step is this linear map (built once into a matrix) plus two or three friction
-        evaluations and one gravity evaluation; this is its readable form.
+        Returns (12 + [1 if a reference delay] + monitor delay, n) rows. The step is this
+        linear map (built once into a matrix) plus two or three friction evaluations and one
+        gravity evaluation; :func:`ffn.control.servo_model.linear_part` is its readable form
+        (with a velocity filter, :func:`ffn.control.filtered.linear_part`).
         """
         if self.filtered is not None:
             return filtered.linear_part(self, state)
-        servo, period, n = self.servo, self.period_s, self.n
-        rows = state.reshape(self._layout.size, n)
-        q, dq, qd_prev, q_prev, dq_prev, z0, bias, target_prev, _ = rows[: len(STATE)]
-        acc = (dq - dq_prev) / period  # the last period's mean acceleration
-        # friction and gravity at the middle of the coming period (the servo's samples are
-        # held over it: their mean acts as at its middle), extrapolated with acc
-        half = 0.5 * period
-        dq_mid = dq + half * acc
-        q_mid = q + half * dq + (0.5 * half * half) * acc
-        # the rest torque r of the local model over the last period, from acc:
-        # Ktau acc = M + r with M = w (e0, v0, z0, r)
-        w = self._w
-        x = (qd_prev - q_prev, dq_prev, z0)
-        rest = (servo.ktau * acc - dot3(w, x)) * self._inv_1_w_r
-        # the servo's mean torque M over the last period, from what its samples saw: their
-        # mean velocity exactly (the servo's velocity is the backward difference of its
-        # position samples), their mean position from the cubic through the period's end
-        # states (no model: exact while the acceleration changes linearly over the period),
-        # the small integral drift from the local model
-        mean_dq = (q - q_prev) / period + (dq_prev - dq) / self._steps
-        h = self._hermite
-        mean_e = qd_prev - (h[0] * q_prev + h[1] * dq_prev + h[2] * q + h[3] * dq)
-        mean_z = dot3(self._mz, x) + self._mz[3] * rest
-        mean = self._k * (servo.kp * mean_e - mean_dq + mean_z)
-        # what the local model got wrong, corrected over the next periods (missed_torque)
-        bias_now = bias + self.bias_gain * missed_torque(self, mean, target_prev, bias)
-        # the integral state now: the servo integrates e_v at every sample
-        e_v_mean = servo.kp * mean_e - mean_dq
-        z_now = z0 + self._dt_ti * self._steps * e_v_mean
-        # the monitor re-anchors z slowly (its noise averaged, docs/faithful.md step 4)
-        z_now, monitor_queue = reanchor(self, rows, (qd_prev, q, dq, acc), z_now, e_v_mean, mean_z)
-        # with a transport delay, the reference chosen now acts d periods from now: the
-        # local model predicts the state then, through the references already sent
-        r_ahead, kept = rest_ahead(self, rows, rest)
-        q_ahead, dq_ahead, z_ahead = predict(self, rows, (q, dq, z_now, r_ahead))
-        # the momentum balance without friction and gravity (added by step): model-free,
-        # Ktau acc - M; model-based, -M (step adds H qdd + h)
-        tau_f_part = -mean if self.model_based else servo.ktau * acc - mean
-        # e0 = (target - bias - w1 dq - w2 z - w3 r) / w0: its part without the target
-        e0_part = -(bias_now + w[1] * dq_ahead + w[2] * z_ahead + w[3] * rest) * self._inv_w_e
-        # the coming period's mean velocity, mv (e0, dq, z, r): its part without e0
-        mv = self._mv
-        dq_mean_part = mv[1] * dq_ahead + mv[2] * z_ahead + mv[3] * rest
-        lay = self._layout
-        if lay.d:  # friction and gravity where the chosen reference will act
-            dq_mid = dq_ahead + half * acc
-            q_mid = q_ahead + half * dq_ahead + (0.5 * half * half) * acc
-        extra = ([q_ahead] if lay.d else []) + monitor_queue + kept
-        return np.stack(
-            (
-                dq_mid,
-                mean_dq,
-                q_mid,
-                bias_now,
-                z_now,
-                tau_f_part,
-                e0_part,
-                dq_mean_part,
-                acc,
-                0.5 * (q + q_prev),
-                0.5 * (dq + dq_prev),
-                rest,
-                *extra,
-            )
-        )
+        return servo_model.linear_part(self, state)
 
     def _step(self, q: np.ndarray, dq: np.ndarray, tau_monitor: np.ndarray) -> np.ndarray:
+        k = self._steps_done
+        if k < self._fused_from:  # the start, or another friction model: the slower path
+            if not kernels.inputs_within(q, dq, tau_monitor, self._inv_monitor_limit):
+                self._refuse(q, dq, tau_monitor)
+            qd = self._step_parts(q, dq, tau_monitor)
+            if not math.isfinite(qd.dot(qd)):
+                self._non_finite_command(qd, q, dq, tau_monitor)
+            return qd
+        # a steady step with eq. (3)'s friction: compiled calls before and after Pinocchio's
+        # regressor (ffn.control.fused), with LawBase's tests of the inputs and the result
+        wb, inv_band = self._buffer, self._inv_band
+        if not fused.faithful_enter(
+            wb.buf, wb.idx, q, dq, tau_monitor, self._inv_monitor_limit, inv_band
+        ):  # nothing changed yet
+            self._refuse(q, dq, tau_monitor)  # raises unless every joint is within its limit
+            fused.faithful_enter(wb.buf, wb.idx, q, dq, tau_monitor, self._zero, inv_band)
+        self._steps_done = k + 1
+        regressor = pin.computeJointTorqueRegressor(
+            self._gravity_model, self._gravity_data, wb.q_mid, self._zero, self._zero
+        )
+        if self._flat_regressor:  # Pinocchio returns a one-joint arm's regressor row flat
+            regressor = regressor.reshape(1, -1)
+        flags, force_gain = (4 if self._layout.d else 0), self.force_gain
+        if force_gain != 0.0:  # the external-torque estimate's terms beyond the kernel's
+            flags = self._estimate_terms(flags)
+        qd = np.empty(self.n)
+        squares = fused.faithful_leave(
+            wb.buf, wb.idx, regressor, qd, 1.0 - self.cd, 1.0 - self.cg, force_gain, flags,
+            self.bands.flags(force_gain), inv_band,
+        )  # fmt: skip
+        if not math.isfinite(squares):
+            self._non_finite_command(qd, q, dq, tau_monitor)
+        if force_gain != 0.0:
+            self.tau_f_hat = wb.tfh.copy()
+        self._sent = (q if not self._layout.d else wb.q_ahead, wb.e0_part, qd)
+        return qd
+
+    def _step_parts(self, q: np.ndarray, dq: np.ndarray, tau_monitor: np.ndarray) -> np.ndarray:
+        """The start and another friction model's steps: kernels with NumPy in between."""
         # the arithmetic runs in compiled kernels (ffn.control.kernels), operation for
         # operation as the readable step of tests/test_perf_equivalence.py; NumPy does the
         # matrix products and tanh, Pinocchio the gravity regressor

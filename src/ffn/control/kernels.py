@@ -5,10 +5,17 @@ fixed 0.3-0.5 us of dispatch, far more than its arithmetic (docs/performance.md)
 here do that elementwise work in one compiled call each (numba), operation for operation as
 the readable NumPy form, so the results are the same to the bit: IEEE products and sums are
 exact functions of their operands, and numba contracts none of them into fused multiply-adds
-(no ``fastmath``). What stays in NumPy is what numba would compute differently: the matrix
-products (BLAS sums in its own order) and ``tanh`` (NumPy's vectorised implementation), and
-Pinocchio's calls. ``tests/test_perf_equivalence.py`` replays every law against its readable
-form and checks the outputs bit for bit.
+(no ``fastmath``). What stays in NumPy around these kernels is what numba would compute
+differently: the matrix products (BLAS sums in its own order) and ``tanh`` (NumPy's
+vectorised implementation), and Pinocchio's calls. ``tests/test_perf_equivalence.py``
+replays every law against its readable form and checks the outputs bit for bit.
+
+The faithful law's steady steps with eq. (3)'s friction run instead in ffn.control.fused,
+which calls these kernels from two compiled calls and does the matrix products and ``tanh``
+itself: its own summation order and the C library's tanh, so those steps differ from the
+NumPy form in the last bits (ffn.control.fused; the test checks them bit for bit against
+the readable form with the same two primitives, and the primitives against NumPy's within
+their round-off).
 
 The faithful law's buffer (:class:`FaithfulBuffer`) holds its state, the step's linear part,
 the intermediate vectors and the constants in one array, so that a kernel takes few arguments
@@ -43,6 +50,7 @@ __all__ = [
 _N, _STATE, _OUT, _T2, _T1, _X, _DQM, _FRIC, _FRIC1, _TARGET, _E0, _GPREV, _TFH = range(13)
 _GY, _GRAV, _COUL, _VISC, _IW, _MV0, _SCALE, _B = range(13, 21)
 _D, _M, _REFS, _TARGETS, _MQ, _QROW, _QUEUE = range(21, 28)
+_LIN, _PI, _EXTRA, _FZ, _COEF, _SROWS, _OROWS, _NPI, _PICOLS = range(28, 37)  # fused step's
 #: Names of the n-vectors of FaithfulBuffer, in order after the state and the linear part.
 _VECTORS = ("t2", "t1", "x", "dqm", "fric", "fric1", "target", "e0", "gprev", "tfh", "gy", "grav")
 _CONSTANTS = ("coulomb", "viscous", "inv_w_e", "mv0", "monitor_scale", "offset")
@@ -60,6 +68,12 @@ class FaithfulBuffer:
         layout: (d, tail, references, targets, monitor queue) of the state's layout, in rows
             (tail: the rows after the targets, copied from the linear part's last rows).
         outputs: the linear part's rows before its queued ones (``OUTPUTS``).
+        pi: the gravity estimate's parameters (:func:`gravity_parts`).
+
+    The fused step (ffn.control.fused) also finds there the linear part joint by joint
+    (:meth:`set_linear`), ``pi``'s entries that are not zero, the estimate's extra terms and
+    the band limits' states and coefficients (ffn.control.shaping), which FaithfulLaw then
+    shares.
 
     """
 
@@ -71,26 +85,57 @@ class FaithfulBuffer:
         constants: tuple[np.ndarray, ...],
         layout: tuple[int, int, int, int, int],
         outputs: int,
+        pi: np.ndarray,
     ) -> None:
         sizes = [state_rows * n, out_rows * n, 2 * n] + [n] * (len(_VECTORS) - 1)
         sizes += [n] * len(_CONSTANTS)
+        k = len(sizes)
+        # ffn.control.fused's: the linear part joint by joint, the gravity parameters pi
+        # that are not zero (their columns at the end of idx), the estimate's extra terms,
+        # the band limits' states and coefficients
+        columns = np.flatnonzero(pi)
+        sizes += [out_rows * n * state_rows, columns.shape[0], 2 * n, 4 * n, 10 + n]
         starts = np.concatenate(([0], np.cumsum(sizes)))
         self.buf = np.zeros(int(starts[-1]))
         d, m = layout[0], layout[1]
         queue_row = outputs + (1 if d else 0)
-        self.idx = np.array([n, *starts[:-1], *layout, outputs, queue_row], dtype=np.int64)
+        rows = (state_rows, out_rows, columns.shape[0], _PICOLS + 1)
+        self.idx = np.array(
+            [n, *starts[:k], *layout, outputs, queue_row, *starts[k:-1], *rows, *columns],
+            dtype=np.int64,
+        )
         views = [self.buf[a:b] for a, b in itertools.pairwise(starts)]
         self.state, out = views[0], views[1]
         self.out_flat = out
         self.out = out.reshape(out_rows, n)
         for name, view in zip(_VECTORS, views[2:], strict=False):
             setattr(self, name, view)
-        for value, view in zip(constants, views[2 + len(_VECTORS) :], strict=True):
+        for value, view in zip(constants, views[2 + len(_VECTORS) : k], strict=True):
             view[:] = value
+        self.joint_rows, pi_kept, self.extra, self.fz, self.coef = views[k:]
+        pi_kept[:] = pi[columns]
         self.d, self.m = d, m
         self.friction_velocities = out[: 2 * n]  # rows 0 and 1 of the linear part
         self.q_mid, self.e0_part = self.out[2], self.out[6]
         self.q_ahead = self.out[outputs] if d else self.out[0]
+
+    def set_linear(self, matrix: np.ndarray) -> bool:
+        """Keep the linear part joint by joint, if each joint's rows read only its own state.
+
+        ``joint_rows`` holds, for each row of ``matrix``, its entries in that joint's
+        columns (row i, state row s: ``matrix[i, s n + i % n]``). False (nothing kept) if
+        another entry is not zero.
+        """
+        n, rows = int(self.idx[_N]), matrix.shape[0]
+        joint = np.arange(rows) % n
+        own = joint[:, None] + n * np.arange(matrix.shape[1] // n)[None, :]
+        kept = matrix[np.arange(rows)[:, None], own]
+        others = matrix.copy()
+        others[np.arange(rows)[:, None], own] = 0.0
+        if others.any() or kept.size != self.joint_rows.size:
+            return False
+        self.joint_rows[:] = kept.ravel()
+        return True
 
     @classmethod
     def for_law(cls, law: Any, outputs: int) -> FaithfulBuffer:
@@ -110,6 +155,7 @@ class FaithfulBuffer:
             ),
             (lay.d, lay.tail, lay.references, lay.targets, lay.monitor_queue),
             outputs,
+            law._gravity_pi,
         )
 
     t2: np.ndarray  # tanh (or sign) of the friction velocities at out rows 0 and 1
@@ -366,5 +412,6 @@ faithful_begin = entry(_faithful_begin)
 faithful_middle = entry(_faithful_middle)
 faithful_finish = entry(_faithful_finish)
 faithful_shape = entry(_faithful_shape)
+
 paper_step = entry(_paper_step)
 inputs_within = entry(_inputs_within)

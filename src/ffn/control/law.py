@@ -40,6 +40,7 @@ from ffn.timing import Timing
 __all__ = ["NEEDS", "Law", "LawBase", "Needs"]
 
 _FLOAT = np.dtype(float)
+_NDARRAY = np.ndarray  # (a module name: the step's type test reads it faster than np.ndarray)
 
 Needs = Literal["documentation", "identified", "model", "oracle"]
 #: Every kind of knowledge a law may declare it needs, least first.
@@ -130,6 +131,11 @@ class LawBase:
     name: ClassVar[str] = ""
     description: ClassVar[str] = ""
     needs: ClassVar[Needs] = "documentation"
+    #: Whether :meth:`_step` tests its inputs and its result itself, to save the base's
+    #: compiled call: ``inputs_within`` (and :meth:`_refuse` if it fails) before any state
+    #: changes, and :meth:`_non_finite_command` for a result whose sum of squares is not
+    #: finite.
+    _checks_itself: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -321,15 +327,9 @@ class LawBase:
         """
         shape = self._shape
         if not (  # the fast path of every closed-loop step: float arrays of the right shape
-            type(q) is np.ndarray
-            and type(dq) is np.ndarray
-            and type(tau_monitor) is np.ndarray
-            and q.dtype is _FLOAT
-            and dq.dtype is _FLOAT
-            and tau_monitor.dtype is _FLOAT
-            and q.shape == shape
-            and dq.shape == shape
-            and tau_monitor.shape == shape
+            type(q) is type(dq) is type(tau_monitor) is _NDARRAY
+            and q.dtype is dq.dtype is tau_monitor.dtype is _FLOAT
+            and q.shape == dq.shape == tau_monitor.shape == shape
         ):
             q = self._check("q", q)
             dq = self._check("dq", dq)
@@ -337,12 +337,13 @@ class LawBase:
         # one cheap test of all three: a NaN or inf shows in the sums of squares, and a
         # reading within its limits on every joint keeps sum((tau / limit)^2) <= 1; a
         # sufficient test, the slow path decides joint by joint
-        if not inputs_within(q, dq, tau_monitor, self._inv_monitor_limit):
+        checked = self._checks_itself
+        if not checked and not inputs_within(q, dq, tau_monitor, self._inv_monitor_limit):
             self._refuse(q, dq, tau_monitor)
         qd = self._step(q, dq, tau_monitor)
         inv_step = self._inv_step
         if inv_step is None:
-            if not math.isfinite(qd.dot(qd)):
+            if not checked and not math.isfinite(qd.dot(qd)):
                 self._non_finite_command(qd, q, dq, tau_monitor)
             return qd
         last = self._last_qd

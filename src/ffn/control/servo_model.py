@@ -26,6 +26,7 @@ __all__ = [
     "StateLayout",
     "dot3",
     "hermite_means",
+    "linear_part",
     "missed_torque",
     "period_ends",
     "period_means",
@@ -334,3 +335,79 @@ def probe_linear(law: Any, time_constants: np.ndarray) -> tuple[np.ndarray, np.n
     per_gain = matrix() - at_zero
     law._monitor_gain = 1.0 - np.exp(-law.period_s / time_constants)
     return at_zero, per_gain, matrix()
+
+
+def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
+    """A faithful law's linear part from ``state``, readably (FaithfulLaw.linear_part).
+
+    Everything the step computes linearly from its state, in rows of n: the velocity and
+    position at the coming period's middle, the last period's mean velocity, the bias and
+    integral state now, the external torque's part, e0's and the mean velocity's parts
+    without the target, the acceleration, the last period's mean position and velocity,
+    the rest torque, then the queued rows (:class:`StateLayout`).
+    """
+    servo, period, n = law.servo, law.period_s, law.n
+    rows = state.reshape(law._layout.size, n)
+    q, dq, qd_prev, q_prev, dq_prev, z0, bias, target_prev, _ = rows[: len(STATE)]
+    acc = (dq - dq_prev) / period  # the last period's mean acceleration
+    # friction and gravity at the middle of the coming period (the servo's samples are
+    # held over it: their mean acts as at its middle), extrapolated with acc
+    half = 0.5 * period
+    dq_mid = dq + half * acc
+    q_mid = q + half * dq + (0.5 * half * half) * acc
+    # the rest torque r of the local model over the last period, from acc:
+    # Ktau acc = M + r with M = w (e0, v0, z0, r)
+    w = law._w
+    x = (qd_prev - q_prev, dq_prev, z0)
+    rest = (servo.ktau * acc - dot3(w, x)) * law._inv_1_w_r
+    # the servo's mean torque M over the last period, from what its samples saw: their
+    # mean velocity exactly (the servo's velocity is the backward difference of its
+    # position samples), their mean position from the cubic through the period's end
+    # states (no model: exact while the acceleration changes linearly over the period),
+    # the small integral drift from the local model
+    mean_dq = (q - q_prev) / period + (dq_prev - dq) / law._steps
+    h = law._hermite
+    mean_e = qd_prev - (h[0] * q_prev + h[1] * dq_prev + h[2] * q + h[3] * dq)
+    mean_z = dot3(law._mz, x) + law._mz[3] * rest
+    mean = law._k * (servo.kp * mean_e - mean_dq + mean_z)
+    # what the local model got wrong, corrected over the next periods (missed_torque)
+    bias_now = bias + law.bias_gain * missed_torque(law, mean, target_prev, bias)
+    # the integral state now: the servo integrates e_v at every sample
+    e_v_mean = servo.kp * mean_e - mean_dq
+    z_now = z0 + law._dt_ti * law._steps * e_v_mean
+    # the monitor re-anchors z slowly (its noise averaged, docs/faithful.md step 4)
+    z_now, monitor_queue = reanchor(law, rows, (qd_prev, q, dq, acc), z_now, e_v_mean, mean_z)
+    # with a transport delay, the reference chosen now acts d periods from now: the
+    # local model predicts the state then, through the references already sent
+    r_ahead, kept = rest_ahead(law, rows, rest)
+    q_ahead, dq_ahead, z_ahead = predict(law, rows, (q, dq, z_now, r_ahead))
+    # the momentum balance without friction and gravity (added by step): model-free,
+    # Ktau acc - M; model-based, -M (step adds H qdd + h)
+    tau_f_part = -mean if law.model_based else servo.ktau * acc - mean
+    # e0 = (target - bias - w1 dq - w2 z - w3 r) / w0: its part without the target
+    e0_part = -(bias_now + w[1] * dq_ahead + w[2] * z_ahead + w[3] * rest) * law._inv_w_e
+    # the coming period's mean velocity, mv (e0, dq, z, r): its part without e0
+    mv = law._mv
+    dq_mean_part = mv[1] * dq_ahead + mv[2] * z_ahead + mv[3] * rest
+    lay = law._layout
+    if lay.d:  # friction and gravity where the chosen reference will act
+        dq_mid = dq_ahead + half * acc
+        q_mid = q_ahead + half * dq_ahead + (0.5 * half * half) * acc
+    extra = ([q_ahead] if lay.d else []) + monitor_queue + kept
+    return np.stack(
+        (
+            dq_mid,
+            mean_dq,
+            q_mid,
+            bias_now,
+            z_now,
+            tau_f_part,
+            e0_part,
+            dq_mean_part,
+            acc,
+            0.5 * (q + q_prev),
+            0.5 * (dq + dq_prev),
+            rest,
+            *extra,
+        )
+    )
