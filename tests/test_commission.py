@@ -118,12 +118,15 @@ def test_the_law_told_the_delays_follows_eq6(mk3s, d, m):
 
 
 def test_from_identification_builds_the_law_on_what_commissioning_measured(mk3s):
+    """The law predicts the commissioned delay (0.29 unpredicted, the test above). The bound
+    is the default law's on this rigid arm: 0.0069 measured, of which the one-period damping
+    corner (40 Hz, docs/robustness.md) takes its share (0.0034 with the old 60 Hz)."""
     push = demo_push(mk3s)
     c = commission(mk3s, DelayedArm(SimulatedArm(mk3s), 1, 0))
     model = ArmModel(c.servo, c.timing, true_estimates(mk3s), c.reference_delay, c.monitor_delay)
     law = from_identification(model, cf=1.0, cd=0.5, cg=0.0)
     assert law.reference_delay == 1
-    assert _fidelity(mk3s, DelayedArm(SimulatedArm(mk3s, force=push), 1, 0), law, push) < 0.005
+    assert _fidelity(mk3s, DelayedArm(SimulatedArm(mk3s, force=push), 1, 0), law, push) < 0.01
     with pytest.raises(ConfigurationError, match="needs 'model'"):
         from_identification(model, cf=1.0, cd=0.0, cg=0.0, law="faithful-model")
     with pytest.raises(ParameterError, match="needs an Identification or an ArmModel"):

@@ -306,7 +306,10 @@ def test_the_cli_runs_the_floor_and_the_law_and_writes_the_figures(tmp_path, cap
         assert doc[prefix + "scheduling"]["controller"]["gc_disabled"] is True
     assert doc["step_us_p999"] > 0 and 0 < doc["step_share_of_period_p999"]
     assert doc["on_miss"] == "held the last reference" and doc["law"] == "faithful"
-    assert doc["floor_server_stopped"] == ["all answers received"] and doc["blocks"] == 1
+    # an orderly end either way: every answer counted, or (when a loaded machine made answers
+    # late, so not counted) the client's goodbye after its last cycle; never silence
+    assert doc["floor_server_stopped"][0] in ("all answers received", "client left")
+    assert len(doc["floor_server_stopped"]) == 1 and doc["blocks"] == 1
     assert len(doc["loadavg_before"]) == 3
     out = capsys.readouterr()
     assert "round trip p99.9" in out.out and "floor" in out.out

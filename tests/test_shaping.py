@@ -13,6 +13,7 @@ from ffn.control import from_identification
 from ffn.control.faithful import FaithfulLaw
 from ffn.control.shaping import (
     DAMPING_CORNER_HZ,
+    DELAYED_DAMPING_CORNER_HZ,
     FORCE_FILTER_HZ,
     BandLimits,
     default_damping_corner,
@@ -81,9 +82,12 @@ def test_default_corner_is_capped_below_nyquist(mk3s):
     assert law.bands.force_filter_hz == FORCE_FILTER_HZ
 
 
-@pytest.mark.parametrize(("delay", "corner"), [(0, 60.0), (1, 60.0), (2, 40.0), (3, 30.0)])
+@pytest.mark.parametrize(
+    ("delay", "corner"), [(0, 60.0), (1, 40.0), (2, 40.0), (3, 30.0), (5, 20.0)]
+)
 def test_default_corner_falls_with_a_longer_delay(mk3s, delay, corner):
-    """60 Hz up to one period of reference delay, then 2 / (d + 1) of it; a given corner stays."""
+    """60 Hz without a reference delay, 40 Hz at one or two periods, then 3 / (d + 1) of
+    that; a given corner stays."""
     assert default_damping_corner(delay) == pytest.approx(corner)
     law = FaithfulLaw(
         mk3s.servo, true_estimates(mk3s), cf=1.0, cd=0.0, cg=0.0, reference_delay=delay
@@ -171,3 +175,22 @@ def test_profile_estimates_are_what_the_monitor_reads_at_rest(kr6):
     np.testing.assert_allclose(reading, expected, atol=2e-4 * scale)
     # and not the robot file's: the effect is large against the tolerance
     assert np.abs(reading - true_estimates(kr6).gravity.torque(q)).max() > 0.02 * scale
+
+
+def test_one_period_of_delay_on_soft_gears_runs(kr6):
+    """Random draw 57 (one period of reference delay, gears at 0.64 of their nominal
+    stiffness, monitor noise 1 % of the largest gravity torque), demo push at (1, 0, 0): with
+    a 60 Hz corner A2 and A3 oscillate at about 40 Hz, growing until the supervisor trips
+    them 0.56 s in; with the default of one period's delay, 40 Hz, it runs."""
+    prof = profile("random", 57)
+    model = commission(kr6, build_arm(kr6, prof)).arm_model(profile_estimates(kr6, prof))
+    assert model.reference_delay == 1
+    push = demo_push(kr6)
+    trips = {}
+    for name, kw in (("60 Hz", {"damping_corner_hz": DAMPING_CORNER_HZ}), ("default", {})):
+        law = from_identification(model, cf=1.0, cd=0.0, cg=0.0, **kw)
+        assert name != "default" or law.bands.damping_corner_hz == DELAYED_DAMPING_CORNER_HZ
+        arm = build_arm(kr6, prof, force=Shifted(push, 0.5))
+        trips[name] = run_on_arm(arm, law, 0.6, preroll_s=0.5).trip
+    assert trips["60 Hz"] is not None, "the 60 Hz corner no longer trips here"
+    assert trips["default"] is None, trips["default"]

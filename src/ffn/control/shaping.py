@@ -34,7 +34,13 @@ from scipy import signal
 
 from ffn.errors import ParameterError
 
-__all__ = ["DAMPING_CORNER_HZ", "FORCE_FILTER_HZ", "BandLimits", "default_damping_corner"]
+__all__ = [
+    "DAMPING_CORNER_HZ",
+    "DELAYED_DAMPING_CORNER_HZ",
+    "FORCE_FILTER_HZ",
+    "BandLimits",
+    "default_damping_corner",
+]
 
 #: Corner [Hz] above which the faithful law keeps the servo's velocity damping. Chosen: 60 Hz,
 #: 20x a hand's guiding motion (a few Hz), so that the damping left there is (3/60)^2 = 0.25 %
@@ -42,9 +48,15 @@ __all__ = ["DAMPING_CORNER_HZ", "FORCE_FILTER_HZ", "BandLimits", "default_dampin
 #: shoulder in random truth draws. Picked from 30, 40, 60 and 100 Hz on 4-20 random draws
 #: (docs/robustness.md; benchmarks/band_limits.py): a choice measured on the truth side.
 #: At controller periods where 60 Hz is past half the Nyquist frequency the corner is that.
-#: With a reference delay of d >= 2 periods the default falls as 2 / (d + 1) (40 Hz at two):
-#: :func:`default_damping_corner`.
+#: The corner without a reference delay; with one, :data:`DELAYED_DAMPING_CORNER_HZ`.
 DAMPING_CORNER_HZ = 60.0
+#: The corner [Hz] with one or two periods of reference delay; from three on it falls as
+#: 3 / (d + 1) (:func:`default_damping_corner`). Chosen from measurements (docs/robustness.md,
+#: "The damping corner at one period of delay"): on 100 random KR 6 draws, 60 Hz at one
+#: period let A2 and A3 oscillate at about 40 Hz on the draws with the softest gears (0.64-0.73
+#: of their nominal stiffness), between those joints' antiresonances and gear modes, and
+#: 40 Hz does not; 40 Hz was already the two-period corner.
+DELAYED_DAMPING_CORNER_HZ = 40.0
 #: Corner [Hz] of the low-pass on the model-free external-torque estimate of cf < 1. Chosen:
 #: 5 Hz, above a hand's deliberate guiding motion (a few Hz), attenuating the estimate 360x
 #: at a 95 Hz gear mode. Picked from first-order 50 ms and 200 ms and second-order 2 and
@@ -57,12 +69,17 @@ def default_damping_corner(reference_delay: int) -> float:
     """The default damping corner [Hz] for a reference delay of ``reference_delay`` periods.
 
     The law realises a target d + 1 periods after it measured what it is built from, so the
-    band where it can cancel the servo's damping faithfully shrinks as 1 / (d + 1): the
-    corner keeps (d + 1) f_c at its one-period value, 2 x 60 Hz, and is 60 Hz below that.
-    Measured, not derived (docs/robustness.md, "The realisation error across a delay"): on
-    the KR 6 with two periods of delay and elastic gears 60 Hz trips, 35-50 Hz do not.
+    band where it can cancel the servo's damping faithfully shrinks as 1 / (d + 1): from
+    three periods on the corner keeps (d + 1) f_c at its two-period value, 3 x 40 Hz. Without
+    a delay it is :data:`DAMPING_CORNER_HZ`, with one or two :data:`DELAYED_DAMPING_CORNER_HZ`.
+    Measured, not derived (docs/robustness.md, "The realisation error across a delay" and
+    "The damping corner at one period of delay"): on the KR 6 with two periods of delay and
+    elastic gears 60 Hz trips, 35-50 Hz do not; with one period on soft gears, 60 Hz trips
+    and 40 Hz does not.
     """
-    return DAMPING_CORNER_HZ * min(1.0, 2.0 / (reference_delay + 1))
+    if reference_delay == 0:
+        return DAMPING_CORNER_HZ
+    return DELAYED_DAMPING_CORNER_HZ * min(1.0, 3.0 / (reference_delay + 1))
 
 
 def _corner(name: str, value: float | None, default: float, period_s: float) -> float:
