@@ -66,7 +66,7 @@ def joint_nrmse(real: Trajectory, ideal: Trajectory) -> np.ndarray:
 
 
 def peak_push_torque(robot: Robot, traj: Trajectory, frame: str | None = None) -> np.ndarray:
-    """Largest |J(q)^T f| per joint over ``traj`` [N·m]: the torque its force puts on each joint.
+    """Largest ``abs(J(q)^T f)`` per joint over ``traj`` [N·m]: its force's torque on each joint.
 
     ``traj.force`` acting at the origin of ``frame`` (the robot's tip frame if None), through
     that frame's world-aligned linear Jacobian, as the simulator applies it.
