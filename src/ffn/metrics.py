@@ -30,6 +30,14 @@ def _common(real: Trajectory, ideal: Trajectory) -> int:
     return min(real.t.shape[0], ideal.t.shape[0])
 
 
+def _rms(real: Trajectory, ideal: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, RMS(q_real - q_ideal) and RMS(q_ideal - q0) over the common samples."""
+    k = _common(real, ideal)
+    err = np.sqrt(np.mean((real.q[:k] - ideal.q[:k]) ** 2, axis=0))
+    ref = np.sqrt(np.mean((ideal.q[:k] - ideal.q[0]) ** 2, axis=0))
+    return err, ref
+
+
 def nrmse(real: Trajectory, ideal: Trajectory) -> float:
     """Worst joint's RMS(q_real - q_ideal) / RMS(q_ideal - q0) over the run.
 
@@ -39,12 +47,10 @@ def nrmse(real: Trajectory, ideal: Trajectory) -> float:
     """
     if not real.stable:
         return math.inf
-    k = _common(real, ideal)
-    err = np.sqrt(np.mean((real.q[:k] - ideal.q[:k]) ** 2, axis=0))
-    ref = np.sqrt(np.mean((ideal.q[:k] - ideal.q[0]) ** 2, axis=0))
+    err, ref = _rms(real, ideal)
     if ref.max() <= 1e-12:
         return float(err.max())
-    return float(np.nanmax(joint_nrmse(real, ideal)))
+    return float(np.nanmax(_relative(err, ref, real.stable)))
 
 
 def joint_nrmse(real: Trajectory, ideal: Trajectory) -> np.ndarray:
@@ -54,14 +60,16 @@ def joint_nrmse(real: Trajectory, ideal: Trajectory) -> np.ndarray:
     when eq. (6) does not move at all. :func:`nrmse` is the largest of these. A run that
     tripped gives infinity on the moving joints.
     """
-    k = _common(real, ideal)
-    err = np.sqrt(np.mean((real.q[:k] - ideal.q[:k]) ** 2, axis=0))
-    ref = np.sqrt(np.mean((ideal.q[:k] - ideal.q[0]) ** 2, axis=0))
+    return _relative(*_rms(real, ideal), real.stable)
+
+
+def _relative(err: np.ndarray, ref: np.ndarray, stable: bool) -> np.ndarray:
+    """The ratio err / ref on the moving joints (infinite if not ``stable``), NaN elsewhere."""
     out = np.full(err.shape, np.nan)
     if ref.max() <= 1e-12:
         return out
     moving = ref >= STILL_JOINT_FRACTION * ref.max()
-    out[moving] = err[moving] / ref[moving] if real.stable else np.inf
+    out[moving] = err[moving] / ref[moving] if stable else np.inf
     return out
 
 

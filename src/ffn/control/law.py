@@ -348,7 +348,7 @@ class LawBase:
             return qd
         last = self._last_qd
         if last is None:  # the first step after a reset: nothing to bound against
-            if not math.isfinite(qd.dot(qd)):
+            if not checked and not math.isfinite(qd.dot(qd)):
                 self._non_finite_command(qd, q, dq, tau_monitor)
         else:
             # sum((move / bound)^2) <= 1 puts every joint within its bound; past it (or a
