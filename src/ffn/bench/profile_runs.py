@@ -35,7 +35,7 @@ from ffn.sim.profiles import (
 )
 from ffn.sim.run import run_on_arm
 
-__all__ = ["PREROLL_S", "PROFILE_MODEL", "run_on_profile"]
+__all__ = ["PREROLL_S", "PROFILE_MODEL", "run_law_on", "run_on_profile"]
 
 #: A task's model path that says "identify on the profile's arm where it runs".
 PROFILE_MODEL = "identified on the profile's arm"
@@ -90,9 +90,21 @@ def run_on_profile(
     ``identified``: identify the profile's arm (else commission it and take the robot
     file's friction and gravity).
     """
-    robot = robot_model(task.robot.name)
     prof = _profile(task.servo_profile, task.draw_seed)
-    law = _law(task, identified)
+    return run_law_on(task, force, prof, _law(task, identified))
+
+
+def run_law_on(
+    task: Task, force: ForceSource | None, prof: TruthProfile, law: Law
+) -> tuple[Trajectory, Trajectory, tuple[float, float]]:
+    """``law`` on an arm of ``prof`` under the task's force, and its eq. (6) twin.
+
+    The task's robot, coefficients and duration, after :data:`PREROLL_S` of position mode;
+    eq. (6) with ``prof``'s true friction. Returns the realised run, the ideal one and the
+    run's (wall, CPU) time [s]. Any profile, a named one or a variant of it
+    (benchmarks/row_effects.py reverts one effect at a time).
+    """
+    robot = robot_model(task.robot.name)
     shifted = None if force is None else Shifted(force, PREROLL_S)
     arm = build_arm(robot, prof, force=shifted)
     duration = task.scenario.duration_s
