@@ -149,9 +149,13 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--seeds must be >= 0, got {args.seeds}")
     if not args.threshold > 0:
         parser.error(f"--threshold must be > 0, got {args.threshold}")
-    with open(args.bench, encoding="utf-8") as f:
-        saved = json.load(f)
-    rows = _misses(saved["results"], args.measure, args.threshold)
+    try:
+        with open(args.bench, encoding="utf-8") as f:
+            saved = json.load(f)
+        results = saved["results"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        parser.error(f"--bench {args.bench!r} is not a saved ffn bench --json run: {err!r}")
+    rows = _misses(results, args.measure, args.threshold)
     if not rows:
         print(f"no stable cf = 1 row above {args.threshold} on {args.measure} in {args.bench}")
         return
