@@ -1,14 +1,14 @@
 """Which truth effect limits each bench row that misses its target (issue 11).
 
 Takes the rows of a saved ``ffn bench --servo-profile typical --json PATH`` run (or
-``--profile harsh``) that are stable at cf = 1 and read above ``--threshold`` (on the loaded
-joints' nrmse, ffn.metrics.loaded_nrmse, or with ``--measure nrmse`` on all joints), and runs
-each again with one truth effect at a time set back to its ``matched`` value, and with a few
-groups of effects (the friction law, the gears, the physics engine, all sensing, all
-delays and lags, all gain errors). Every variant's arm is commissioned anew and the law is
-built from what commissioning measured on it, with the variant's own friction and gravity
-as estimates, as ``ffn bench`` does on a profile; the run is the bench's own
-(:func:`ffn.bench.profile_runs.run_law_on`), with the profile's noise seed.
+``--profile harsh``) that are stable at cf = 1 (or ``--cf``) and read above ``--threshold``
+(on the loaded joints' nrmse, ffn.metrics.loaded_nrmse, or with ``--measure nrmse`` on all
+joints), and runs each again with one truth effect at a time set back to its ``matched``
+value, and with a few groups of effects (the friction law, the gears, the physics engine,
+all sensing, all delays and lags, all gain errors). Every variant's arm is commissioned anew
+and the law is built from what commissioning measured on it, with the variant's own
+friction and gravity as estimates, as ``ffn bench`` does on a profile; the run is the
+bench's own (:func:`ffn.bench.profile_runs.run_law_on`), with the profile's noise seed.
 
 A cell that falls below the threshold names an effect that alone sets the row; a row that no
 single effect mends needs several. The variants change the truth, never the law.
@@ -107,12 +107,14 @@ def measure(
     return out
 
 
-def _misses(rows: list[dict[str, Any]], measure_key: str, threshold: float) -> list[dict[str, Any]]:
-    """The stable cf = 1 fidelity rows above ``threshold`` on ``measure_key``."""
+def _misses(
+    rows: list[dict[str, Any]], measure_key: str, threshold: float, cf: float
+) -> list[dict[str, Any]]:
+    """The stable fidelity rows at ``cf`` above ``threshold`` on ``measure_key``."""
     return [
         r
         for r in rows
-        if r.get("cf") == 1.0
+        if r.get("cf") == cf
         and r.get("stable")
         and r.get("measure") != "safety"
         and r.get(measure_key) is not None
@@ -136,6 +138,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--profile", default="typical", choices=("typical", "harsh"))
     parser.add_argument("--measure", default="loaded_nrmse", choices=("loaded_nrmse", "nrmse"))
     parser.add_argument("--threshold", type=float, default=0.05)
+    parser.add_argument("--cf", type=float, default=1.0, help="the rows' cf (default 1)")
     parser.add_argument(
         "--seeds", type=int, default=0, help="also run each row as is on noise seeds 0..N-1"
     )
@@ -155,9 +158,9 @@ def main(argv: list[str] | None = None) -> None:
         results = saved["results"]
     except (OSError, ValueError, KeyError, TypeError) as err:
         parser.error(f"--bench {args.bench!r} is not a saved ffn bench --json run: {err!r}")
-    rows = _misses(results, args.measure, args.threshold)
+    rows = _misses(results, args.measure, args.threshold, args.cf)
     if not rows:
-        print(f"no stable cf = 1 row above {args.threshold} on {args.measure} in {args.bench}")
+        print(f"no stable cf = {args.cf:g} row above {args.threshold} on {args.measure}")
         return
     names = list(variants())
     if args.variants:
