@@ -303,6 +303,9 @@ def test_rows_are_reported_in_registry_order_with_new_names_last():
         (["--laws", "nolaw"], "unknown law 'nolaw' for ffn bench; known: .*paper"),
         (["--scenarios", "jump"], "unknown scenario 'jump' for ffn bench; known: .*rest"),
         (["--jobs", "0"], "jobs must be a whole number >= 1, got 0"),
+        (["--seed", "3"], "matched has no noise \\(got draws=None, seed=3\\)"),
+        (["--servo-profile", "typical", "--draws", "0"], "draws must be a whole number >= 1"),
+        (["--servo-profile", "harsh", "--seed", "-2"], "seed must be a whole number >= 0"),
     ],
 )
 def test_bad_input_exits_2_with_a_clear_message(argv, message, capsys):
@@ -393,3 +396,32 @@ def test_plots_one_png_per_robot_with_a_trip_marker(tmp_path):
     result = bench.SuiteResult((_row(stable=False),), None, 0.0, 1, False, ("paper",), {key: trace})
     (path,) = bench.plot_suite(result, tmp_path)
     assert path.name == "bench_mk3s.png" and path.stat().st_size > 0
+
+
+def test_named_profiles_run_noise_seeds_when_asked():
+    """typical and harsh: --draws / --seed give noise seeds; neither, the profile as it is."""
+    kw = {"robots": ["mk3s"], "laws": [DEFAULT_LAW], "scenarios": ["tip-push"]}
+    as_is = bench.plan(servo_profile="typical", **kw)
+    assert {t.draw_seed for t in as_is} == {None}
+    seeds = bench.plan(servo_profile="typical", draws=3, seed=2, **kw)
+    assert len(seeds) == 3 * len(as_is)
+    assert sorted({t.draw_seed for t in seeds}) == [2, 3, 4]
+    assert {t.draw_seed for t in bench.plan(servo_profile="harsh", seed=5, **kw)} == {5}
+    assert {t.draw_seed for t in bench.plan(servo_profile="random", **kw)} == {0}
+    assert {t.draw_seed for t in bench.plan(**kw)} == {None}
+
+
+def test_a_noise_seed_changes_a_typical_run_and_seed_0_is_the_profile_as_it_is():
+    """The bench's typical row is noise seed 0; another seed is another noise record."""
+    from ffn.bench.runs import run_one
+
+    kw = {"robots": ["mk3s"], "laws": [DEFAULT_LAW], "scenarios": ["tip-push"]}
+    pick = [t for t in bench.plan(servo_profile="typical", **kw) if (t.cf, t.cd) == (1.0, 0.0)]
+    (as_is,) = pick
+    seed0, seed1 = (
+        t for t in bench.plan(servo_profile="typical", draws=2, **kw) if (t.cf, t.cd) == (1.0, 0.0)
+    )
+    rows = [run_one(t)[0] for t in (as_is, seed0, seed1)]
+    assert [r.draw_seed for r in rows] == [None, 0, 1]
+    assert rows[0].nrmse == rows[1].nrmse
+    assert rows[1].nrmse != rows[2].nrmse

@@ -36,7 +36,7 @@ def plan(
     keep_traces: bool = False,
     servo_profile: str = "matched",
     draws: int | None = None,
-    seed: int = 0,
+    seed: int | None = None,
 ) -> list[Task]:
     """The runs of a suite, longest first; ParameterError for an unknown name.
 
@@ -45,7 +45,8 @@ def plan(
     the ``quick`` ones. A scenario name may be a group's (``"safety"``: every safety
     scenario, which no default suite runs); a safety scenario runs with its own laws only.
     ``servo_profile`` names the truth profile every fidelity run's arm runs (ffn.sim.profiles);
-    ``"random"`` runs ``draws`` draws (seeds ``seed``, ``seed + 1``, ...) of each run.
+    ``"random"`` runs ``draws`` draws (seeds ``seed``, ``seed + 1``, ...) of each run;
+    ``"typical"`` and ``"harsh"`` with ``draws`` or ``seed`` run that many noise seeds.
     """
     chosen_robots = _chosen("robot", robots, suite_robots(), quick)
     chosen_scenarios = _scenarios(scenarios, quick)
@@ -65,22 +66,33 @@ def plan(
     return tasks
 
 
-def _draw_seeds(servo_profile: str, draws: int | None, seed: int) -> list[int | None]:
-    """The draws' seeds of a random profile; [None] for a named one."""
+def _draw_seeds(servo_profile: str, draws: int | None, seed: int | None) -> list[int | None]:
+    """The profile seeds of each run; [None] for one run of a named profile as it is.
+
+    ``random``: ``draws`` draws (default 1), seeds ``seed`` (default 0) on. ``typical`` and
+    ``harsh``: with ``draws`` or ``seed``, that many noise seeds of the profile (its monitor
+    noise, the only thing a seed changes there); with neither, the profile as it is (noise
+    seed 0). ``matched`` has no noise and takes neither.
+    """
     if servo_profile not in PROFILES:
         raise ParameterError(
             f"unknown servo profile {servo_profile!r}; known: {', '.join(PROFILES)}"
         )
-    if servo_profile != "random":
-        if draws is not None:
-            raise ParameterError(f"--draws is for the random profile, not {servo_profile!r}")
-        return [None]
-    count = 1 if draws is None else draws
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+    if draws is not None and (isinstance(draws, bool) or not isinstance(draws, int) or draws < 1):
         raise ParameterError(f"draws must be a whole number >= 1, got {draws!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ParameterError(f"seed must be a whole number >= 0, got {seed!r}")
-    return [seed + i for i in range(count)]
+    if servo_profile == "matched":
+        if draws is not None or seed is not None:
+            raise ParameterError(
+                "--draws and --seed are for the typical, harsh (noise seeds) and random "
+                f"(draws) profiles; matched has no noise (got draws={draws!r}, seed={seed!r})"
+            )
+        return [None]
+    if servo_profile != "random" and draws is None and seed is None:
+        return [None]
+    first = 0 if seed is None else seed
+    return [first + i for i in range(1 if draws is None else draws)]
 
 
 def _chosen(

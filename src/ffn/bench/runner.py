@@ -47,7 +47,7 @@ def run_suite(
     executor: Executor | None = None,
     servo_profile: str = "matched",
     draws: int | None = None,
-    seed: int = 0,
+    seed: int | None = None,
 ) -> SuiteResult:
     """Run the suite and measure its figures.
 
@@ -69,8 +69,9 @@ def run_suite(
         servo_profile: the truth profile the fidelity runs' arms run (ffn.sim.profiles);
             off ``matched`` the model-free laws run on what commissioning measured there
             (:mod:`ffn.bench.profile_runs`).
-        draws: for ``"random"``: how many draws of each run (seeds ``seed`` on).
-        seed: the first draw's seed.
+        draws: for ``"random"``: how many draws of each run (seeds ``seed`` on); for
+            ``"typical"`` and ``"harsh"``: how many noise seeds (:func:`~ffn.bench.plan.plan`).
+        seed: the first draw's or noise seed (None: 0, and a named profile as it is).
 
     """
     if executor is None:

@@ -175,10 +175,17 @@ def _parser() -> argparse.ArgumentParser:
         "laws run on what commissioning measured (default: matched)",
     )
     bench.add_argument(
-        "--draws", type=int, default=None, help="random profile: draws of each run (default 1)"
+        "--draws",
+        type=int,
+        default=None,
+        help="random profile: draws of each run (default 1); typical, harsh: noise seeds of "
+        "each run (default: the profile as it is, noise seed 0)",
     )
     bench.add_argument(
-        "--seed", type=int, default=0, help="random profile: the first draw's seed (default 0)"
+        "--seed",
+        type=int,
+        default=None,
+        help="the first draw's (random) or noise seed (typical, harsh); default 0",
     )
     bench.add_argument(
         "--models", type=Path, default=None, help="keep the identified models in this folder"
