@@ -10,6 +10,9 @@ and the law is built from what commissioning measured on it, with the variant's 
 friction and gravity as estimates, as ``ffn bench`` does on a profile; the run is the
 bench's own (:func:`ffn.bench.profile_runs.run_law_on`), with the profile's noise seed.
 
+``--robots`` keeps those robots' rows; ``--law-option NAME=NUMBER`` passes the law's own
+arguments to every run (the rows' sensitivity to the law's tuning, beside the truth's).
+
 A cell that falls below the threshold names an effect that alone sets the row; a row that no
 single effect mends needs several. The variants change the truth, never the law.
 
@@ -28,12 +31,11 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 from ffn.bench.plan import plan
-from ffn.bench.profile_runs import run_law_on
+from ffn.bench.profile_runs import commissioned_model, run_law_on
 from ffn.bench.suite import robot_model
 from ffn.control import from_identification
-from ffn.ident import commission
 from ffn.metrics import loaded_nrmse, nrmse
-from ffn.sim.profiles import EFFECTS, TruthProfile, build_arm, profile, profile_estimates
+from ffn.sim.profiles import EFFECTS, TruthProfile, profile
 
 #: Groups of effects set back together: name -> the profile fields and their values.
 GROUPS: dict[str, dict[str, Any]] = {
@@ -67,11 +69,16 @@ def variants() -> dict[str, dict[str, Any]]:
 
 
 def measure(
-    row: dict[str, Any], variant: str, base: str, seed: int | None = None
+    row: dict[str, Any],
+    variant: str,
+    base: str,
+    seed: int | None = None,
+    law_options: dict[str, float] | None = None,
 ) -> dict[str, Any]:
     """``row`` (a bench row) run again on ``base`` with ``variant``'s fields set.
 
-    ``seed``: the profile's noise seed (None: the bench's).
+    ``seed``: the profile's noise seed (None: the bench's); ``law_options``: the law's own
+    arguments (e.g. ``damping_corner_hz``), none by default.
     """
     case = (row["cf"], row["cd"], row["cg"])
     tasks = plan(
@@ -87,8 +94,10 @@ def measure(
     force = None if spec is None else spec.build(robot, task.robot)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the commissioning's notes on what it could not tell
-        model = commission(robot, build_arm(robot, prof)).arm_model(profile_estimates(robot, prof))
-        law = from_identification(model, cf=task.cf, cd=task.cd, cg=task.cg, law=task.law)
+        model = commissioned_model(robot, prof)
+        law = from_identification(
+            model, cf=task.cf, cd=task.cd, cg=task.cg, law=task.law, **(law_options or {})
+        )
         real, ideal, _ = run_law_on(task, force, prof, law)
     out: dict[str, Any] = {
         "robot": row["robot"],
@@ -116,7 +125,7 @@ def _misses(
         for r in rows
         if r.get("cf") == cf
         and r.get("stable")
-        and r.get("measure") != "safety"
+        and r.get("measure") in ("fidelity", "settle")
         and r.get(measure_key) is not None
         and r[measure_key] > threshold
     ]
@@ -143,6 +152,10 @@ def main(argv: list[str] | None = None) -> None:
         "--seeds", type=int, default=0, help="also run each row as is on noise seeds 0..N-1"
     )
     parser.add_argument("--variants", nargs="+", help="run only these variants (default: all)")
+    parser.add_argument("--robots", nargs="+", help="only these robots' rows (default: all)")
+    parser.add_argument(
+        "--law-option", nargs="+", default=[], help="the law's own NAME=NUMBER (every run)"
+    )
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--json", help="write the runs here")
     args = parser.parse_args(argv)
@@ -158,7 +171,16 @@ def main(argv: list[str] | None = None) -> None:
         results = saved["results"]
     except (OSError, ValueError, KeyError, TypeError) as err:
         parser.error(f"--bench {args.bench!r} is not a saved ffn bench --json run: {err!r}")
+    law_options = {}
+    for item in args.law_option:
+        name, _, text = item.partition("=")
+        try:
+            law_options[name] = float(text)
+        except ValueError:
+            parser.error(f"--law-option wants NAME=NUMBER, got {item!r}")
     rows = _misses(results, args.measure, args.threshold, args.cf)
+    if args.robots:
+        rows = [r for r in rows if r["robot"] in args.robots]
     if not rows:
         print(f"no stable cf = {args.cf:g} row above {args.threshold} on {args.measure}")
         return
@@ -170,8 +192,12 @@ def main(argv: list[str] | None = None) -> None:
         names = list(dict.fromkeys(args.variants))
     seeds: list[int | None] = [None] * len(names) + list(range(args.seeds))
     names += ["as is"] * args.seeds
-    work = [(r, v, args.profile, s) for r in rows for v, s in zip(names, seeds, strict=True)]
-    print(f"{len(rows)} rows x {len(names)} runs on {args.profile}", flush=True)
+    work = [
+        (r, v, args.profile, s, law_options)
+        for r in rows
+        for v, s in zip(names, seeds, strict=True)
+    ]
+    print(f"{len(rows)} rows x {len(names)} runs on {args.profile}, law {law_options}", flush=True)
     with ProcessPoolExecutor(args.jobs) as pool:
         runs = list(pool.map(measure, *zip(*work, strict=True)))
     width = len(names) - args.seeds

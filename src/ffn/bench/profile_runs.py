@@ -24,6 +24,7 @@ from ffn.control import from_identification, law_class
 from ffn.control.law import Law
 from ffn.ident import commission, identify
 from ffn.records import ArmModel, Trajectory
+from ffn.robot import Robot
 from ffn.sim import ForceSource, run_ideal, simulated_law
 from ffn.sim.forces import Shifted
 from ffn.sim.profiles import (
@@ -35,7 +36,7 @@ from ffn.sim.profiles import (
 )
 from ffn.sim.run import run_on_arm
 
-__all__ = ["PREROLL_S", "PROFILE_MODEL", "run_law_on", "run_on_profile"]
+__all__ = ["PREROLL_S", "PROFILE_MODEL", "commissioned_model", "run_law_on", "run_on_profile"]
 
 #: A task's model path that says "identify on the profile's arm where it runs".
 PROFILE_MODEL = "identified on the profile's arm"
@@ -50,13 +51,21 @@ def _profile(name: str, seed: int | None) -> TruthProfile:
     return profile(name, seed)
 
 
-@cache
-def _commissioned(robot_name: str, name: str, seed: int | None) -> ArmModel:
-    """What commissioning measures on the profile's arm (cached per worker process)."""
-    robot = robot_model(robot_name)
-    prof = _profile(name, seed)
+def commissioned_model(robot: Robot, prof: TruthProfile) -> ArmModel:
+    """What commissioning measures on an arm of ``prof``, with the profile's own estimates.
+
+    The servo, delays, monitor sampling and noise as :func:`ffn.ident.commission` finds them
+    on ``robot`` built with ``prof``; the friction and gravity as a perfect identification
+    would find them there (:func:`~ffn.sim.profiles.profile_estimates`).
+    """
     c = commission(robot, build_arm(robot, prof))
     return c.arm_model(profile_estimates(robot, prof))
+
+
+@cache
+def _commissioned(robot_name: str, name: str, seed: int | None) -> ArmModel:
+    """:func:`commissioned_model` on the named profile's arm (cached per worker process)."""
+    return commissioned_model(robot_model(robot_name), _profile(name, seed))
 
 
 @cache
