@@ -238,13 +238,37 @@ CASES = {
         Timing(),
     ),
     "last-4ms": ("faithful", 0.8, 0.3, 0.1, {"monitor_delay": 1}, Timing(4e-3, 2.5e-4, "last")),
+    "part": (
+        "faithful",
+        1.0,
+        0.5,
+        0.2,
+        {"reference_delay": 1, "reference_delay_samples": 2},
+        Timing(),
+    ),
+    "part-filter": (
+        "faithful",
+        0.7,
+        0.5,
+        0.2,
+        {"velocity_filter_s": 5e-4, "reference_delay_samples": 3, "monitor_mix": 0.3},
+        Timing(),
+    ),
+    "part-last": (
+        "faithful",
+        1.0,
+        0.3,
+        0.1,
+        {"reference_delay_samples": 1},
+        Timing(1e-3, 2.5e-4, "last"),
+    ),
     "model": ("faithful-model", 0.5, 0.5, 0.2, {}, Timing()),
 }
 # the tuned cases again without the start's running mean (it lasts 200 steps at 1 ms, past
 # this replay's reset): their steady steps, which ffn.control.fused computes
 CASES |= {
     f"{case}-steady": (*CASES[case][:4], dict(CASES[case][4], average_start=False), Timing())
-    for case in ("delays", "mix", "filter", "all")
+    for case in ("delays", "mix", "filter", "all", "part", "part-filter")
 }
 REFERENCES = {"paper": ReferencePaper, "faithful": ReferenceFaithful}
 

@@ -52,6 +52,8 @@ class ArmModel:
         velocity_filter_s: the drive's velocity filter [s] (0: none).
         noise_sigma: the monitor's noise at rest, per joint [monitor unit].
         source: where the servo values come from (``"commissioned"`` or ``"documented"``).
+        reference_delay_samples: servo samples of reference delay beyond the whole
+            periods (a reference that arrives part of the way into a period).
         dynamics: the identified inertial parameters
             (:class:`~ffn.ident.dynamics_params.IdentifiedDynamics`), or None.
 
@@ -67,6 +69,7 @@ class ArmModel:
     monitor_mix: float = 0.0
     velocity_filter_s: float = 0.0
     dynamics: Any | None = None
+    reference_delay_samples: int = 0
 
 
 @dataclass(frozen=True)

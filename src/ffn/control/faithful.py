@@ -106,6 +106,9 @@ class FaithfulLaw(LawBase):
             like its gains) and what the monitor reports.
         reference_delay: controller periods between writing a reference and the servo
             using it (commissioned; the law predicts over them).
+        reference_delay_samples: servo samples of delay beyond those whole periods, in
+            0..substeps - 1: a reference that arrives part of the way into a period
+            (commissioned). The law then aims each reference at the period it is held for.
         monitor_delay: controller periods between a servo period and its reading.
         monitor_mix: the share of the period before in a reading, in [0, 1): a reading
             that lags its period by a fraction of it (a current loop's lag, a delay of a
@@ -154,6 +157,7 @@ class FaithfulLaw(LawBase):
         cg: float,
         timing: Timing | None = None,
         reference_delay: int = 0,
+        reference_delay_samples: int = 0,
         monitor_delay: int = 0,
         monitor_mix: float = 0.0,
         velocity_filter_s: float = 0.0,
@@ -167,7 +171,11 @@ class FaithfulLaw(LawBase):
     ) -> None:
         super().__init__(servo, estimates, cf=cf, cd=cd, cg=cg, timing=timing)
         self.reference_delay = whole("reference_delay", reference_delay, MAX_DELAY_PERIODS)
-        tr = rest_time_constant(self.reference_delay, rest_time_constant_s)
+        m = whole("reference_delay_samples", reference_delay_samples, self.timing.substeps - 1)
+        self.reference_delay_samples = m
+        # the references sent but not yet done with (a fraction: one more, partly used)
+        pending = self.reference_delay + (1 if m else 0)
+        tr = rest_time_constant(pending, rest_time_constant_s)
         self.rest_time_constant_s = tr
         self._rest_gain = -float(np.expm1(-self.period_s / tr)) if tr > 0 else 1.0
         self.monitor_delay = whole("monitor_delay", monitor_delay, MAX_DELAY_PERIODS)
@@ -175,8 +183,8 @@ class FaithfulLaw(LawBase):
         if self.monitor_mix >= 1.0:
             raise ParameterError(f"monitor_mix must be in [0, 1), got {self.monitor_mix}")
         queued = self.monitor_delay + (1 if self.monitor_mix else 0)
-        rest = bool(self.reference_delay) and tr > 0  # a filtered rest torque to keep
-        self._layout = StateLayout(self.reference_delay, queued, rest)
+        rest = bool(pending) and tr > 0  # a filtered rest torque to keep
+        self._layout = StateLayout(pending, queued, rest)
         self.max_force_gain = scalar("max_force_gain", max_force_gain, nonnegative=True)
         self.bias_gain = scalar("bias_gain", bias_gain, nonnegative=True)
         tm = vector("monitor_time_constant_s", monitor_time_constant_s, servo.n, positive=True)
@@ -185,9 +193,10 @@ class FaithfulLaw(LawBase):
         self.servo_period_s = self.timing.servo_period_s
         self._w, self._me, self._mv, self._mz = period_means(servo, self.timing)
         self._ends = period_ends(servo, self.timing)
+        self._split = servo_model.split_period(servo, self.timing, m) if m else None
         self.velocity_filter_s = scalar("velocity_filter_s", velocity_filter_s, nonnegative=True)
         self.filtered = (
-            FilteredModel(servo, self.timing, self.velocity_filter_s)
+            FilteredModel(servo, self.timing, self.velocity_filter_s, m)
             if self.velocity_filter_s > 0
             else None
         )
@@ -203,7 +212,7 @@ class FaithfulLaw(LawBase):
         self._inv_w_e = 1.0 / self._w[0]
         self.bands = BandLimits(  # the shaping's band limits (ffn.control.shaping)
             self._k, self.period_s, damping_corner_hz, force_filter_hz,
-            self.force_filter_default, self.reference_delay,
+            self.force_filter_default, pending,
         )  # fmt: skip
         self._prepare_kernels()
         self.reset()
@@ -277,6 +286,7 @@ class FaithfulLaw(LawBase):
             cg=cg,
             timing=model.timing,
             reference_delay=model.reference_delay,
+            reference_delay_samples=model.reference_delay_samples,
             monitor_delay=model.monitor_delay,
             **(measured | tuning),
         )

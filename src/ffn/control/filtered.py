@@ -43,18 +43,41 @@ class FilteredModel:
         end: ``"e"``, ``"v"``, ``"f"``, ``"z"`` after the period.
         solve: (2, 2, n) the inverse of the system that gives (v0, r) from the measured
             position change and end filtered velocity.
+        split: with ``switch`` (a reference that arrives that many servo samples into each
+            period), the period with the reference stepping by delta there (means, ends
+            and solve over (e0, v0, f0, z0, r, delta)) and the ends after the ``switch``
+            samples before it; None without.
 
     """
 
-    def __init__(self, servo: ServoGains, timing: Timing, filter_s: float) -> None:
-        n, steps, dt = servo.n, timing.substeps, timing.servo_period_s
-        a = 1.0 - math.exp(-dt / filter_s)
+    def __init__(self, servo: ServoGains, timing: Timing, filter_s: float, switch: int = 0) -> None:
+        self._servo, self._timing = servo, timing
+        self._a = 1.0 - math.exp(-timing.servo_period_s / filter_s)
+        mean, end = self._segment(timing.substeps, None)
+        self.mean = {name: c[:BASIS] for name, c in mean.items()}
+        self.end = {name: c[:BASIS] for name, c in end.items()}
+        self.solve = self._solve(self.end)
+        self.split: dict[str, dict[str, np.ndarray]] | None = None
+        if switch:
+            last_mean, last_end = self._segment(timing.substeps, switch)
+            head = self._segment(switch, None)[1]
+            self.split = {"mean": last_mean, "end": last_end, "head": head}
+            self.split_solve = self._solve(last_end)
+
+    def _segment(
+        self, samples: int, switch: int | None
+    ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """Means and ends over ``samples`` servo samples, over (e0, v0, f0, z0, r, delta)."""
+        servo, dt, a = self._servo, self._timing.servo_period_s, self._a
+        n = servo.n
         k = servo.ktau * servo.kv
-        e, v, f, z, r = (np.zeros((BASIS, n)) for _ in range(BASIS))
+        e, v, f, z, r = (np.zeros((BASIS + 1, n)) for _ in range(BASIS))
         for i, x in enumerate((e, v, f, z, r)):
             x[i] = 1.0
-        sums = {name: np.zeros((BASIS, n)) for name in ("tau", "e", "v", "f", "z")}
-        for _ in range(steps):
+        sums = {name: np.zeros((BASIS + 1, n)) for name in ("tau", "e", "v", "f", "z")}
+        for j in range(samples):
+            if j == switch:
+                e[BASIS] += 1.0
             e_v = servo.kp * e - f
             tau = k * (e_v + z)
             for name, value in (("tau", tau), ("e", e), ("v", v), ("f", f), ("z", z)):
@@ -63,16 +86,21 @@ class FilteredModel:
             v = v + (dt / servo.ktau) * (tau + r)
             e = e - dt * v
             f = f + a * (v - f)
-        self.mean = {name: total / steps for name, total in sums.items()}
-        self.end = {"e": e, "v": v, "f": f, "z": z}
-        # (v0, r) from: q - q_prev = e0 - e_end and f_end, the rest of each known
+        mean = {name: total / max(samples, 1) for name, total in sums.items()}
+        return mean, {"e": e, "v": v, "f": f, "z": z}
+
+    @staticmethod
+    def _solve(end: dict[str, np.ndarray]) -> np.ndarray:
+        """(v0, r) from: q - q_prev = e0 - e_end (+ delta) and f_end, the rest known."""
+        e, f = end["e"], end["f"]
         system = np.array([[-e[1], -e[4]], [f[1], f[4]]])  # (2, 2, n)
-        self.solve = np.stack([np.linalg.inv(system[:, :, j]) for j in range(n)], axis=-1)
+        n = e.shape[1]
+        return np.stack([np.linalg.inv(system[:, :, j]) for j in range(n)], axis=-1)
 
     def dot(self, c: np.ndarray, x: tuple[np.ndarray, ...]) -> np.ndarray:
-        """c[0] x[0] + ... + c[4] x[4], per joint."""
+        """c[0] x[0] + ... + c[k] x[k], per joint, over the ``x`` given."""
         out = c[0] * x[0]
-        for i in range(1, BASIS):
+        for i in range(1, len(x)):
             out = out + c[i] * x[i]
         return out
 
@@ -84,18 +112,34 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     gains and the :class:`FilteredModel` it built).
     """
     servo, period, n, mdl = law.servo, law.period_s, law.n, law.filtered
-    rows = state.reshape(law._layout.size, n)
+    lay = law._layout
+    rows = state.reshape(lay.size, n)
     q, f_now, qd_prev, q_prev, f_prev, z0, bias, target_prev, _ = rows[:9]
     e0_last = qd_prev - q_prev
+    # with a reference arriving part of the way into each period (mdl.split), the last
+    # period held qd_prev, then the oldest queued reference from the switch on: delta
+    held, ref_mean, target_then, mean_c, end_c, solve = (
+        qd_prev, qd_prev, target_prev, mdl.mean, mdl.end, mdl.solve
+    )  # fmt: skip
+    extra: tuple[np.ndarray, ...] = ()
+    if mdl.split is not None:
+        held = rows[lay.references]
+        phi = law.reference_delay_samples / law._steps  # the share of qd_prev in the period
+        ref_mean = phi * qd_prev + (1.0 - phi) * held
+        target_then = phi * target_prev + (1.0 - phi) * rows[lay.targets]
+        mean_c, end_c, solve = mdl.split["mean"], mdl.split["end"], mdl.split_solve
+        extra = (held - qd_prev,)
     # the last period's unknowns: the velocity at its start and the rest torque
-    known = (e0_last, 0.0 * q, f_prev, z0, 0.0 * q)
-    lhs_q = (q - q_prev) - e0_last + mdl.dot(mdl.end["e"], known)
-    lhs_f = f_now - mdl.dot(mdl.end["f"], known)
-    s = mdl.solve
+    known = (e0_last, 0.0 * q, f_prev, z0, 0.0 * q, *extra)
+    lhs_q = (q - q_prev) - e0_last + mdl.dot(end_c["e"], known)
+    if extra:
+        lhs_q = lhs_q - extra[0]
+    lhs_f = f_now - mdl.dot(end_c["f"], known)
+    s = solve
     v0 = s[0, 0] * lhs_q + s[0, 1] * lhs_f
     rest = s[1, 0] * lhs_q + s[1, 1] * lhs_f
-    x = (e0_last, v0, f_prev, z0, rest)
-    v_now = mdl.dot(mdl.end["v"], x)
+    x = (e0_last, v0, f_prev, z0, rest, *extra)
+    v_now = mdl.dot(end_c["v"], x)
     acc = (v_now - v0) / period
     half = 0.5 * period
     dq_mid = v_now + half * acc
@@ -103,15 +147,15 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     # the servo's mean torque over the last period: the mean error from the cubic through
     # the end states, the mean filtered velocity and integral state from the model
     h = law._hermite
-    mean_e = qd_prev - (h[0] * q_prev + h[1] * v0 + h[2] * q + h[3] * v_now)
-    mean_f = mdl.dot(mdl.mean["f"], x)
-    mean_z = mdl.dot(mdl.mean["z"], x)
+    mean_e = ref_mean - (h[0] * q_prev + h[1] * v0 + h[2] * q + h[3] * v_now)
+    mean_f = mdl.dot(mean_c["f"], x)
+    mean_z = mdl.dot(mean_c["z"], x)
     mean = law._k * (servo.kp * mean_e - mean_f + mean_z)
     mean_dq = (q - q_prev) / period  # the joint's mean velocity, for friction
-    bias_now = bias + law.bias_gain * missed_torque(law, mean, target_prev, bias)
+    bias_now = bias + law.bias_gain * missed_torque(law, mean, target_then, bias)
     e_v_mean = servo.kp * mean_e - mean_f
     z_now = z0 + law._dt_ti * law._steps * e_v_mean
-    z_now, monitor_queue = reanchor(law, rows, (qd_prev, q, f_now, acc), z_now, e_v_mean, mean_z)
+    z_now, monitor_queue = reanchor(law, rows, (held, q, f_now, acc), z_now, e_v_mean, mean_z)
     r_ahead, kept = rest_ahead(law, rows, rest)
     q_ahead, v_ahead, f_ahead, z_ahead = _predict(law, rows, (q, v_now, f_now, z_now, r_ahead))
     tau_f_part = -mean if law.model_based else servo.ktau * acc - mean
@@ -119,10 +163,10 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     e0_part = -(bias_now + w[1] * v_ahead + w[2] * f_ahead + w[3] * z_ahead + w[4] * rest) / w[0]
     mv = mdl.mean["v"]
     dq_mean_part = mv[1] * v_ahead + mv[2] * f_ahead + mv[3] * z_ahead + mv[4] * rest
-    if law._layout.d:
+    if lay.d:
         dq_mid = v_ahead + half * acc
         q_mid = q_ahead + half * v_ahead + (0.5 * half * half) * acc
-    extra = ([q_ahead] if law._layout.d else []) + monitor_queue + kept
+    tail = ([q_ahead] if lay.d else []) + monitor_queue + kept
     return np.stack(
         (
             dq_mid,
@@ -137,7 +181,7 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
             0.5 * (q + q_prev),
             0.5 * (v_now + v0),
             rest,
-            *extra,
+            *tail,
         )
     )
 
@@ -148,7 +192,14 @@ def _predict(
     """The state after the references already sent but not yet used."""
     q, v, f, z, rest = now
     lay, mdl = law._layout, law.filtered
-    for i in range(lay.d):
+    first = 0
+    if mdl.split is not None:  # the oldest queued reference, from the switch on
+        reference, head = rows[lay.references], mdl.split["head"]
+        x = (reference - q, v, f, z, rest)
+        q = reference - mdl.dot(head["e"], x)
+        v, f, z = (mdl.dot(head[name], x) for name in ("v", "f", "z"))
+        first = 1
+    for i in range(first, lay.d):
         reference = rows[lay.references + i]
         x = (reference - q, v, f, z, rest)
         q = reference - mdl.dot(mdl.end["e"], x)

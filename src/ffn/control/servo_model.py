@@ -35,7 +35,67 @@ __all__ = [
     "reanchor",
     "rest_ahead",
     "rest_time_constant",
+    "segment",
+    "split_period",
 ]
+
+
+def segment(
+    servo: ServoGains, timing: Timing, samples: int | None = None, switch: int | None = None
+) -> dict[str, np.ndarray]:
+    """Coefficients of the local model over ``samples`` servo samples, per joint.
+
+    The local model of each joint: inertia Ktau (the servo's nominal inertia), a constant
+    rest torque r besides the servo's (Ktau qdd = tau_s + r), the servo of Fig. 1 sampled
+    every servo period, its velocity the backward difference of its position samples. The
+    reference is held, or (``switch``) steps by delta at that sample: a reference that
+    arrives part of the way through a controller period (a transport delay of a fraction of
+    a period). Every quantity is then linear in the initial following error e0, velocity v0,
+    integral state z0, r and delta:
+
+        value = c[0] e0 + c[1] v0 + c[2] z0 + c[3] r + c[4] delta.
+
+    Returns:
+        The coefficients c, shape (5, n) each: the means over the samples of the servo
+        torque ``"tau"``, following error ``"e"``, velocity ``"v"`` and integral state
+        ``"z"``, and the states after them, ``"e_end"``, ``"v_end"``, ``"z_end"``.
+        ``samples`` defaults to a controller period's.
+
+    """
+    steps = timing.substeps if samples is None else samples
+    n = servo.n
+    dt = timing.servo_period_s
+    k = servo.ktau * servo.kv
+    # coefficient rows over the basis (e0, v0, z0, r, delta)
+    e, v, z, r = (np.zeros((5, n)) for _ in range(4))
+    e[0], v[1], z[2], r[3] = 1.0, 1.0, 1.0, 1.0
+    sums = [np.zeros((5, n)) for _ in range(4)]
+    for j in range(steps):
+        if j == switch:
+            e[4] += 1.0
+        e_v = servo.kp * e - v
+        tau = k * (e_v + z)
+        for total, value in zip(sums, (tau, e, v, z), strict=True):
+            total += value
+        z = z + (dt / servo.ti) * e_v
+        v = v + (dt / servo.ktau) * (tau + r)
+        e = e - dt * v
+    out = {
+        name: total / max(steps, 1) for name, total in zip("tau e v z".split(), sums, strict=True)
+    }
+    out.update(e_end=e, v_end=v, z_end=z)
+    return out
+
+
+def split_period(
+    servo: ServoGains, timing: Timing, switch: int
+) -> dict[str, dict[str, np.ndarray]]:
+    """The local model where each reference arrives ``switch`` servo samples into a period.
+
+    ``"last"``: a period whose reference steps by delta at that sample (the last period a
+    law measures); ``"head"``: its first ``switch`` samples (:func:`segment` each).
+    """
+    return {"last": segment(servo, timing, switch=switch), "head": segment(servo, timing, switch)}
 
 
 def period_means(
@@ -43,12 +103,9 @@ def period_means(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Coefficients of the servo's means over one held controller period, per joint.
 
-    The local model of each joint: inertia Ktau (the servo's nominal inertia), a constant
-    rest torque r besides the servo's (Ktau qdd = tau_s + r), the servo of Fig. 1 sampled
-    every servo period with the reference held, its velocity the backward difference of its
-    position samples. The means over the period's samples of the servo torque, the
-    following error e = qd - q, the velocity and the integral state are then linear in the
-    initial following error e0, velocity v0, integral state z0 and r:
+    :func:`segment` over a period with the reference held: the means of the servo torque,
+    the following error, the velocity and the integral state, each linear in the initial
+    following error e0, velocity v0, integral state z0 and r,
 
         mean = c[0] e0 + c[1] v0 + c[2] z0 + c[3] r.
 
@@ -57,27 +114,8 @@ def period_means(
         velocity and integral state.
 
     """
-    steps = timing.substeps
-    n = servo.n
-    dt = timing.servo_period_s
-    k = servo.ktau * servo.kv
-    # coefficient rows over the basis (e0, v0, z0, r)
-    e = np.zeros((4, n))
-    v = np.zeros((4, n))
-    z = np.zeros((4, n))
-    r = np.zeros((4, n))
-    e[0], v[1], z[2], r[3] = 1.0, 1.0, 1.0, 1.0
-    sums = [np.zeros((4, n)) for _ in range(4)]
-    for _ in range(steps):
-        e_v = servo.kp * e - v
-        tau = k * (e_v + z)
-        for total, value in zip(sums, (tau, e, v, z), strict=True):
-            total += value
-        z = z + (dt / servo.ti) * e_v
-        v = v + (dt / servo.ktau) * (tau + r)
-        e = e - dt * v
-    w, me, mv, mz = (total / steps for total in sums)
-    return w, me, mv, mz
+    c = segment(servo, timing)
+    return c["tau"][:4], c["e"][:4], c["v"][:4], c["z"][:4]
 
 
 def period_ends(servo: ServoGains, timing: Timing) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -88,18 +126,8 @@ def period_ends(servo: ServoGains, timing: Timing) -> tuple[np.ndarray, np.ndarr
     A law that writes references a few periods ahead of their use (an interface's
     transport delay) predicts with them.
     """
-    n = servo.n
-    dt = timing.servo_period_s
-    k = servo.ktau * servo.kv
-    e, v, z, r = (np.zeros((4, n)) for _ in range(4))
-    e[0], v[1], z[2], r[3] = 1.0, 1.0, 1.0, 1.0
-    for _ in range(timing.substeps):
-        e_v = servo.kp * e - v
-        tau = k * (e_v + z)
-        z = z + (dt / servo.ti) * e_v
-        v = v + (dt / servo.ktau) * (tau + r)
-        e = e - dt * v
-    return e, v, z
+    c = segment(servo, timing)
+    return c["e_end"][:4], c["v_end"][:4], c["z_end"][:4]
 
 
 #: The state the step's linear map reads, in order, each one n-vector: q, dq now; the
@@ -249,7 +277,15 @@ def predict(
     q, dq, z, rest = now
     lay = law._layout
     e_end, v_end, z_end = law._ends
-    for i in range(lay.d):
+    first = 0
+    if law._split is not None:  # the oldest queued reference, from the switch on
+        reference, head = rows[lay.references], law._split["head"]
+        x = (reference - q, dq, z)
+        e_next = dot3(head["e_end"], x) + head["e_end"][3] * rest
+        dq = dot3(head["v_end"], x) + head["v_end"][3] * rest
+        z = dot3(head["z_end"], x) + head["z_end"][3] * rest
+        q, first = reference - e_next, 1
+    for i in range(first, lay.d):
         reference = rows[lay.references + i]
         x = (reference - q, dq, z)
         e_next = dot3(e_end, x) + e_end[3] * rest
@@ -337,6 +373,34 @@ def probe_linear(law: Any, time_constants: np.ndarray) -> tuple[np.ndarray, np.n
     return at_zero, per_gain, matrix()
 
 
+def _last_period(
+    law: Any, rows: np.ndarray, acc: np.ndarray, x: tuple[np.ndarray, np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, ...]:
+    """What the last period held: its last reference, its mean one, its target, r, mz.
+
+    With a reference arriving part of the way into each period (``law._split``), the last
+    period held qd_prev, then the oldest queued reference from the switch on; its torque
+    is compared with the same shares of the two references' targets.
+    """
+    servo, lay = law.servo, law._layout
+    qd_prev, target_prev = rows[2], rows[7]
+    if law._split is None:
+        rest = (servo.ktau * acc - dot3(law._w, x)) * law._inv_1_w_r
+        return qd_prev, qd_prev, target_prev, rest, law._mz
+    held = rows[lay.references]
+    phi = law.reference_delay_samples / law._steps  # the share of qd_prev in the period
+    last = law._split["last"]
+    wl, mz = last["tau"], last["z"]
+    rest = (servo.ktau * acc - dot3(wl, x) - wl[4] * (held - qd_prev)) / (1.0 + wl[3])
+    return (
+        held,
+        phi * qd_prev + (1.0 - phi) * held,
+        phi * target_prev + (1.0 - phi) * rows[lay.targets],
+        rest,
+        mz,
+    )
+
+
 def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     """A faithful law's linear part from ``state``, readably (FaithfulLaw.linear_part).
 
@@ -348,7 +412,7 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     """
     servo, period, n = law.servo, law.period_s, law.n
     rows = state.reshape(law._layout.size, n)
-    q, dq, qd_prev, q_prev, dq_prev, z0, bias, target_prev, _ = rows[: len(STATE)]
+    q, dq, qd_prev, q_prev, dq_prev, z0, bias, _, _ = rows[: len(STATE)]
     acc = (dq - dq_prev) / period  # the last period's mean acceleration
     # friction and gravity at the middle of the coming period (the servo's samples are
     # held over it: their mean acts as at its middle), extrapolated with acc
@@ -359,7 +423,8 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     # Ktau acc = M + r with M = w (e0, v0, z0, r)
     w = law._w
     x = (qd_prev - q_prev, dq_prev, z0)
-    rest = (servo.ktau * acc - dot3(w, x)) * law._inv_1_w_r
+    lay = law._layout
+    held, ref_mean, target_then, rest, mz = _last_period(law, rows, acc, x)
     # the servo's mean torque M over the last period, from what its samples saw: their
     # mean velocity exactly (the servo's velocity is the backward difference of its
     # position samples), their mean position from the cubic through the period's end
@@ -367,16 +432,18 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     # the small integral drift from the local model
     mean_dq = (q - q_prev) / period + (dq_prev - dq) / law._steps
     h = law._hermite
-    mean_e = qd_prev - (h[0] * q_prev + h[1] * dq_prev + h[2] * q + h[3] * dq)
-    mean_z = dot3(law._mz, x) + law._mz[3] * rest
+    mean_e = ref_mean - (h[0] * q_prev + h[1] * dq_prev + h[2] * q + h[3] * dq)
+    mean_z = dot3(mz, x) + mz[3] * rest
+    if law._split is not None:
+        mean_z = mean_z + mz[4] * (held - qd_prev)
     mean = law._k * (servo.kp * mean_e - mean_dq + mean_z)
     # what the local model got wrong, corrected over the next periods (missed_torque)
-    bias_now = bias + law.bias_gain * missed_torque(law, mean, target_prev, bias)
+    bias_now = bias + law.bias_gain * missed_torque(law, mean, target_then, bias)
     # the integral state now: the servo integrates e_v at every sample
     e_v_mean = servo.kp * mean_e - mean_dq
     z_now = z0 + law._dt_ti * law._steps * e_v_mean
     # the monitor re-anchors z slowly (its noise averaged, docs/faithful.md step 4)
-    z_now, monitor_queue = reanchor(law, rows, (qd_prev, q, dq, acc), z_now, e_v_mean, mean_z)
+    z_now, monitor_queue = reanchor(law, rows, (held, q, dq, acc), z_now, e_v_mean, mean_z)
     # with a transport delay, the reference chosen now acts d periods from now: the
     # local model predicts the state then, through the references already sent
     r_ahead, kept = rest_ahead(law, rows, rest)
@@ -389,7 +456,6 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     # the coming period's mean velocity, mv (e0, dq, z, r): its part without e0
     mv = law._mv
     dq_mean_part = mv[1] * dq_ahead + mv[2] * z_ahead + mv[3] * rest
-    lay = law._layout
     if lay.d:  # friction and gravity where the chosen reference will act
         dq_mid = dq_ahead + half * acc
         q_mid = q_ahead + half * dq_ahead + (0.5 * half * half) * acc

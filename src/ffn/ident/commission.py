@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from ffn.errors import ParameterError
+from ffn.ident.delay_fit import fit_reference_delay
 from ffn.ident.motion import Driver, Recording
 from ffn.ident.servo_fit import (
     MAX_REFERENCE_DELAY,
@@ -117,6 +118,7 @@ class Commissioning:
         recording: the excitation as recorded.
         monitor_mix: the share of the period before in a reading (:class:`Hypothesis`).
         velocity_filter_s: the drive's velocity filter [s] (0: none found).
+        reference_delay_samples: servo samples of reference delay beyond the whole periods.
 
     """
 
@@ -133,6 +135,7 @@ class Commissioning:
     recording: Recording | None = field(default=None, repr=False)
     monitor_mix: float = 0.0
     velocity_filter_s: float = 0.0
+    reference_delay_samples: int = 0
 
     def arm_model(self, estimates: Estimates, dynamics: Any | None = None) -> ArmModel:
         """What a law may know of the arm: these servo values with ``estimates``."""
@@ -147,6 +150,7 @@ class Commissioning:
             self.monitor_mix,
             self.velocity_filter_s,
             dynamics,
+            self.reference_delay_samples,
         )
 
     def summary(self) -> dict[str, object]:
@@ -154,6 +158,7 @@ class Commissioning:
         doc, srv = self.documented, self.servo
         return {
             "reference_delay_periods": self.reference_delay,
+            "reference_delay_samples": self.reference_delay_samples,
             "monitor_delay_periods": self.monitor_delay,
             "monitor_sampling": self.monitor_sampling,
             "monitor_mix": self.monitor_mix,
@@ -172,6 +177,7 @@ class Commissioning:
             "hypotheses": [
                 {
                     "reference_delay": h.reference_delay,
+                    "reference_delay_samples": h.reference_delay_samples,
                     "monitor_delay": h.monitor_delay,
                     "monitor_sampling": h.monitor_sampling,
                     "monitor_mix": h.monitor_mix,
@@ -219,6 +225,27 @@ def _gains(fits: list[ServoFit], documented: ServoGains, best: Hypothesis) -> Se
     )
 
 
+def _ranked(
+    rec: Recording, documented: ServoGains, timing: Timing
+) -> tuple[float, list[tuple[float, Hypothesis, tuple[np.ndarray, ...]]]]:
+    """The velocity filter, then the hypotheses at the reference delay the positions show.
+
+    Where the positions do not resolve it (``DelayFit.resolved``), every whole delay is
+    ranked by the torque fit, as before ffn.ident.delay_fit.
+    """
+    velocity_filter = fit_velocity_filter(rec, timing)
+    means = (
+        period_means(rec, timing.controller_period_s, timing.substeps)
+        if velocity_filter == 0.0
+        else filtered_means(rec, timing, velocity_filter)
+    )
+    delay = fit_reference_delay(
+        rec, documented, timing, velocity_filter, MAX_REFERENCE_DELAY * timing.substeps
+    )
+    reference = (delay.periods, delay.part) if delay.resolved else None
+    return velocity_filter, rank(rec, means, documented, timing, reference)
+
+
 def commission(
     robot: Robot,
     arm: RobotInterface,
@@ -263,13 +290,7 @@ def commission(
     rec = driver._run(np.vstack([refs, np.tile(home, (round(0.2 / period), 1))]))
     if progress is not None:
         progress("commissioning", 2, 3)
-    velocity_filter = fit_velocity_filter(rec, timing)
-    means = (
-        period_means(rec, period, timing.substeps)
-        if velocity_filter == 0.0
-        else filtered_means(rec, timing, velocity_filter)
-    )
-    ranked = rank(rec, means, documented, timing)
+    velocity_filter, ranked = _ranked(rec, documented, timing)
     _, best, data = ranked[0]
     fits = fit_hypothesis(
         data,
@@ -287,6 +308,7 @@ def commission(
         servo=servo,
         fits=tuple(fits),
         reference_delay=best.reference_delay,
+        reference_delay_samples=best.reference_delay_samples,
         monitor_delay=best.monitor_delay,
         monitor_mix=best.monitor_mix,
         velocity_filter_s=velocity_filter,

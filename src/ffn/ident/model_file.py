@@ -116,6 +116,7 @@ def _servo_doc(arm: ArmModel) -> dict[str, Any]:
         "servo_period_s": arm.timing.servo_period_s,
         "monitor_sampling": arm.timing.monitor_sampling,
         "reference_delay_periods": arm.reference_delay,
+        "reference_delay_samples": arm.reference_delay_samples,
         "monitor_delay_periods": arm.monitor_delay,
         "monitor_mix": arm.monitor_mix,
         "velocity_filter_s": arm.velocity_filter_s,
@@ -172,6 +173,7 @@ def load_model(path: str | os.PathLike[str], robot: Robot) -> ArmModel:
         _mix(servo, p),
         _filter(servo, p),
         dynamics=dynamics,
+        reference_delay_samples=_samples(servo, p, timing),
     )
 
 
@@ -190,6 +192,18 @@ def _filter(servo: dict[str, Any], p: Path) -> float:
             f"{p}: servo.velocity_filter_s must be a number of seconds in [0, 1), got {tau!r}"
         )
     return float(tau)
+
+
+def _samples(servo: dict[str, Any], p: Path, timing: Timing) -> int:
+    """The servo section's part-period reference delay [servo samples] (0 in older files)."""
+    value = servo.get("reference_delay_samples", 0)
+    largest = timing.substeps - 1
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= largest:
+        raise ConfigurationError(
+            f"{p}: servo.reference_delay_samples must be a whole number in 0..{largest} "
+            f"(servo samples in a period), got {_short(value)}"
+        )
+    return value
 
 
 def _mix(servo: dict[str, Any], p: Path) -> float:

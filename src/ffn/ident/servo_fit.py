@@ -108,6 +108,9 @@ class Hypothesis:
         residual: the joints' residual RMS over their torque RMS, averaged over the joints.
         monitor_mix: the share of the period before in a reading (a lag of a fraction of
             a period: a current loop, a delay of a few servo periods).
+        reference_delay_samples: servo samples of reference delay beyond the whole
+            periods: each reference arrives that far into a period, the one before held
+            until then.
 
     """
 
@@ -116,6 +119,7 @@ class Hypothesis:
     monitor_sampling: str
     residual: float
     monitor_mix: float = 0.0
+    reference_delay_samples: int = 0
 
 
 def period_means(rec: Recording, period_s: float, substeps: int) -> dict[str, np.ndarray]:
@@ -358,8 +362,14 @@ def hypothesis_data(
     documented: ServoGains,
     timing: Timing,
     delays: tuple[int, int, str],
+    samples: int = 0,
 ) -> tuple[np.ndarray, ...]:
-    """Per-joint arrays under one hypothesis: e and v seen, their means, torque [N·m]."""
+    """Per-joint arrays under one hypothesis: e and v seen, their means, torque [N·m].
+
+    ``samples``: servo samples of reference delay beyond the ``d`` whole periods; the
+    period's mean reference is then that share of the reference before and the rest of
+    its own, and its last sample sees its own.
+    """
     d, m, sampling = delays
     last = sampling == "last"
     q_seen = means["last_q"] if last else means["mean_q"]
@@ -373,9 +383,14 @@ def hypothesis_data(
     mon = rec.monitor[1 + m + shift : rec.monitor.shape[0] - 1 + m]
     k_rows = min(qd.shape[0], mon.shape[0], q_seen[rows].shape[0])
     torque = mon[:k_rows] * documented.monitor_scale
-    e = qd[:k_rows] - q_seen[rows][:k_rows]
+    qd_mean = qd[:k_rows]
+    if samples:
+        phi = samples / timing.substeps
+        before = rec.qd[shift - d : shift - d + k_rows]
+        qd_mean = phi * before + (1.0 - phi) * qd_mean
+    e = (qd[:k_rows] if last else qd_mean) - q_seen[rows][:k_rows]
     v = v_seen[rows][:k_rows]
-    e_mean = qd[:k_rows] - q_mean[rows][:k_rows]
+    e_mean = qd_mean - q_mean[rows][:k_rows]
     return e, v, e_mean, v_mean[rows][:k_rows], torque
 
 
@@ -410,18 +425,25 @@ def fit_hypothesis(
 
 
 def rank(
-    rec: Recording, means: dict[str, np.ndarray], documented: ServoGains, timing: Timing
+    rec: Recording,
+    means: dict[str, np.ndarray],
+    documented: ServoGains,
+    timing: Timing,
+    reference: tuple[int, int] | None = None,
 ) -> list[tuple[float, Hypothesis, tuple[np.ndarray, ...]]]:
     """Every hypothesis with its joints' mean linear-fit residual, best first.
 
-    A last-sample hypothesis must beat the best period-mean one by
-    :data:`LAST_SAMPLE_MARGIN` to rank first.
+    ``reference``: the reference delay (whole periods, servo samples beyond them) when it
+    is known (ffn.ident.delay_fit); None: every whole delay up to
+    :data:`MAX_REFERENCE_DELAY` is tried. A last-sample hypothesis must beat the best
+    period-mean one by :data:`LAST_SAMPLE_MARGIN` to rank first.
     """
     ranked = []
-    for d in range(MAX_REFERENCE_DELAY + 1):
+    delays = [(d, 0) for d in range(MAX_REFERENCE_DELAY + 1)] if reference is None else [reference]
+    for d, j in delays:
         for m in MONITOR_DELAYS:
             for sampling in MONITOR_SAMPLINGS:
-                data = hypothesis_data(rec, means, documented, timing, (d, m, sampling))
+                data = hypothesis_data(rec, means, documented, timing, (d, m, sampling), j)
                 last = sampling == "last"
                 cols = [
                     _regressors(
@@ -442,7 +464,7 @@ def rank(
                             ]
                         )
                     )
-                    ranked.append((score, Hypothesis(d, m, sampling, score, mix), data))
+                    ranked.append((score, Hypothesis(d, m, sampling, score, mix, j), data))
     ranked.sort(key=lambda r: r[0])
     best_mean = next(r for r in ranked if r[1].monitor_sampling == "mean")
     if ranked[0][1].monitor_sampling == "last" and ranked[0][0] > LAST_SAMPLE_MARGIN * best_mean[0]:
