@@ -2,9 +2,11 @@
 
 A ``random`` truth draw's reference transport delay is any value in 0-2 controller periods,
 applied at the servo's next sample (quarter periods at the default timing, docs/truth.md).
-The law predicts across whole periods, and commissioning picks the whole number of periods
-that fits best. This script runs the tip push at one case on the draws given, each three
-ways, changing the truth only:
+Up to e4d9f9d the law predicted across whole periods only, and commissioning picked the
+whole number of periods that fitted best; now both take the part of a period too
+(docs/robustness.md, "A reference part of the way into a period", which ran this script at
+e4d9f9d). It runs the tip push at one case on the draws given, each three ways, changing
+the truth only:
 
 - **as drawn**: the bench's run;
 - **floor** / **ceil**: the draw's delay (rounded to servo samples as the truth applies it)
