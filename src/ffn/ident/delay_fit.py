@@ -58,7 +58,10 @@ WINDOW_PERIODS = 4
 #: from 1/4 to 4, the span of the registry arms' H(q) diagonal over their nominal inertias.
 INERTIA_SCALES = (0.25, 0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0)
 #: The current-loop lags tried [s]. Chosen: 0-0.3 ms, the range of docs/truth.md (drive
-#: current loops of 2-10 kHz bandwidth), so that a lag is not taken for delay.
+#: current loops of 2-10 kHz bandwidth), so that a lag is not taken for delay. Measured
+#: against lag 0 alone (the delay found is then the reference's plus the lag): on 100 random
+#: draws of the tip push, 291 of 300 MK3S runs and 292 of 300 KR 6 runs stable, against 295
+#: and 293 with the lags (docs/robustness.md, "A reference part of the way into a period").
 LAGS_S = (0.0, 0.1e-3, 0.2e-3, 0.3e-3)
 #: How much better than its neighbours (one servo sample either side) the best delay must
 #: fit to count as resolved. Chosen: 2 (half their residual). On the rigid MK3S the best
