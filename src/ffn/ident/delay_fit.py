@@ -62,6 +62,9 @@ INERTIA_SCALES = (0.25, 0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0)
 #: against lag 0 alone (the delay found is then the reference's plus the lag): on 100 random
 #: draws of the tip push, 291 of 300 MK3S runs and 292 of 300 KR 6 runs stable, against 295
 #: and 293 with the lags (docs/robustness.md, "A reference part of the way into a period").
+#: Not beyond 0.3 ms: with candidates to 0.5 ms the ``harsh`` KR 6 (0.3 ms) is found to the
+#: sample, but on the law's own simulator a delay of 0.25 or 2.25 periods is then taken for
+#: a lag, one sample short (tests/test_reference_part.py).
 LAGS_S = (0.0, 0.1e-3, 0.2e-3, 0.3e-3)
 #: How much better than its neighbours (one servo sample either side) the best delay must
 #: fit to count as resolved. Chosen: 2 (half their residual). On the rigid MK3S the best
