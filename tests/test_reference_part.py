@@ -39,7 +39,8 @@ def test_commissioning_finds_the_delay_to_the_servo_sample(mk3s, periods):
 
 def test_commissioning_tells_a_late_reference_from_a_lagging_reading(kr6):
     """Half a period of reference delay beside a 0.17 ms current lag and a monitor half a
-    period late: the torque readings alone took it for no delay and a mix of 0.65."""
+    period late (the torque readings alone took it, beside the lag only, for no delay and a
+    mix of 0.65)."""
     prof = _matched(0.5, current_lag_s=1.7e-4, monitor_delay_periods=0.5)
     c = commission(kr6, build_arm(kr6, prof))
     assert (c.reference_delay, c.reference_delay_samples) == (0, 2)

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ffn.control.servo_model import missed_torque, reanchor, rest_ahead
+from ffn.control.servo_model import held_references, missed_torque, reanchor, rest_ahead
 from ffn.models.servo import ServoGains
 from ffn.timing import Timing
 
@@ -58,6 +58,7 @@ class FilteredModel:
         self.end = {name: c[:BASIS] for name, c in end.items()}
         self.solve = self._solve(self.end)
         self.split: dict[str, dict[str, np.ndarray]] | None = None
+        self.split_solve: np.ndarray | None = None
         if switch:
             last_mean, last_end = self._segment(timing.substeps, switch)
             head = self._segment(switch, None)[1]
@@ -114,21 +115,17 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     servo, period, n, mdl = law.servo, law.period_s, law.n, law.filtered
     lay = law._layout
     rows = state.reshape(lay.size, n)
-    q, f_now, qd_prev, q_prev, f_prev, z0, bias, target_prev, _ = rows[:9]
+    q, f_now, qd_prev, q_prev, f_prev, z0, bias, _, _ = rows[:9]
     e0_last = qd_prev - q_prev
     # with a reference arriving part of the way into each period (mdl.split), the last
-    # period held qd_prev, then the oldest queued reference from the switch on: delta
-    held, ref_mean, target_then, mean_c, end_c, solve = (
-        qd_prev, qd_prev, target_prev, mdl.mean, mdl.end, mdl.solve
-    )  # fmt: skip
+    # period held qd_prev, then the oldest queued reference from the switch on: a step
+    held, ref_mean, target_then, step = held_references(law, rows)
+    mean_c, end_c, solve = mdl.mean, mdl.end, mdl.solve
     extra: tuple[np.ndarray, ...] = ()
-    if mdl.split is not None:
-        held = rows[lay.references]
-        phi = law.reference_delay_samples / law._steps  # the share of qd_prev in the period
-        ref_mean = phi * qd_prev + (1.0 - phi) * held
-        target_then = phi * target_prev + (1.0 - phi) * rows[lay.targets]
+    if step is not None:
+        assert mdl.split is not None and mdl.split_solve is not None
         mean_c, end_c, solve = mdl.split["mean"], mdl.split["end"], mdl.split_solve
-        extra = (held - qd_prev,)
+        extra = (step,)
     # the last period's unknowns: the velocity at its start and the rest torque
     known = (e0_last, 0.0 * q, f_prev, z0, 0.0 * q, *extra)
     lhs_q = (q - q_prev) - e0_last + mdl.dot(end_c["e"], known)

@@ -25,6 +25,7 @@ __all__ = [
     "STATE",
     "StateLayout",
     "dot3",
+    "held_references",
     "hermite_means",
     "linear_part",
     "missed_torque",
@@ -177,7 +178,9 @@ class StateLayout:
 
     With a reference delay d: the references sent for the next d periods, then their
     targets less the correction each carried (the oldest first; the slots qd_prev and
-    target_prev of STATE hold the period just ended). With a monitor delay m: the modelled
+    target_prev of STATE hold the period just ended). A law whose delay has a part of a
+    period beyond its whole periods queues one more: the oldest is held into the coming
+    period. With a monitor delay m: the modelled
     readings of the m periods not yet reported, the oldest first. With ``rest`` (a
     reference delay and a rest filter): the low-passed rest torque the prediction uses,
     last. The rows after the targets (the ``tail``) are copied from the linear part's last
@@ -373,32 +376,49 @@ def probe_linear(law: Any, time_constants: np.ndarray) -> tuple[np.ndarray, np.n
     return at_zero, per_gain, matrix()
 
 
-def _last_period(
-    law: Any, rows: np.ndarray, acc: np.ndarray, x: tuple[np.ndarray, np.ndarray, np.ndarray]
-) -> tuple[np.ndarray, ...]:
-    """What the last period held: its last reference, its mean one, its target, r, mz.
+def held_references(
+    law: Any, rows: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """What the last period held: its last reference, its mean one, its target, the step.
 
-    With a reference arriving part of the way into each period (``law._split``), the last
-    period held qd_prev, then the oldest queued reference from the switch on; its torque
-    is compared with the same shares of the two references' targets.
+    Without a part-period delay that is qd_prev, qd_prev, target_prev and no step (None).
+    With one (``law.reference_delay_samples`` m > 0), the last period held qd_prev for m
+    samples, then the oldest queued reference: its mean reference and target are those
+    shares of the two, and the step is their difference. Both linear parts use this
+    (:func:`linear_part`, :func:`ffn.control.filtered.linear_part`).
     """
-    servo, lay = law.servo, law._layout
     qd_prev, target_prev = rows[2], rows[7]
-    if law._split is None:
-        rest = (servo.ktau * acc - dot3(law._w, x)) * law._inv_1_w_r
-        return qd_prev, qd_prev, target_prev, rest, law._mz
+    if not law.reference_delay_samples:
+        return qd_prev, qd_prev, target_prev, None
+    lay = law._layout
     held = rows[lay.references]
     phi = law.reference_delay_samples / law._steps  # the share of qd_prev in the period
-    last = law._split["last"]
-    wl, mz = last["tau"], last["z"]
-    rest = (servo.ktau * acc - dot3(wl, x) - wl[4] * (held - qd_prev)) / (1.0 + wl[3])
     return (
         held,
         phi * qd_prev + (1.0 - phi) * held,
         phi * target_prev + (1.0 - phi) * rows[lay.targets],
-        rest,
-        mz,
+        held - qd_prev,
     )
+
+
+def _rest_and_mean_z(
+    law: Any,
+    acc: np.ndarray,
+    x: tuple[np.ndarray, np.ndarray, np.ndarray],
+    step: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The local model's rest torque r over the last period, and its mean integral state.
+
+    Ktau acc = M + r with M = w (e0, v0, z0, r [, step]): the held period's coefficients,
+    or (a part-period delay) those of the period whose reference steps at sample m.
+    """
+    if step is None:
+        rest = (law.servo.ktau * acc - dot3(law._w, x)) * law._inv_1_w_r
+        return rest, dot3(law._mz, x) + law._mz[3] * rest
+    last = law._split["last"]
+    w, mz = last["tau"], last["z"]
+    rest = (law.servo.ktau * acc - dot3(w, x) - w[4] * step) / (1.0 + w[3])
+    return rest, dot3(mz, x) + mz[3] * rest + mz[4] * step
 
 
 def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
@@ -424,7 +444,8 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     w = law._w
     x = (qd_prev - q_prev, dq_prev, z0)
     lay = law._layout
-    held, ref_mean, target_then, rest, mz = _last_period(law, rows, acc, x)
+    held, ref_mean, target_then, step = held_references(law, rows)
+    rest, mean_z = _rest_and_mean_z(law, acc, x, step)
     # the servo's mean torque M over the last period, from what its samples saw: their
     # mean velocity exactly (the servo's velocity is the backward difference of its
     # position samples), their mean position from the cubic through the period's end
@@ -433,9 +454,6 @@ def linear_part(law: Any, state: np.ndarray) -> np.ndarray:
     mean_dq = (q - q_prev) / period + (dq_prev - dq) / law._steps
     h = law._hermite
     mean_e = ref_mean - (h[0] * q_prev + h[1] * dq_prev + h[2] * q + h[3] * dq)
-    mean_z = dot3(mz, x) + mz[3] * rest
-    if law._split is not None:
-        mean_z = mean_z + mz[4] * (held - qd_prev)
     mean = law._k * (servo.kp * mean_e - mean_dq + mean_z)
     # what the local model got wrong, corrected over the next periods (missed_torque)
     bias_now = bias + law.bias_gain * missed_torque(law, mean, target_then, bias)

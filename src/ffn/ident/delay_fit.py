@@ -15,14 +15,15 @@ So each reference step of the commissioning excitation is cut out of the recordi
 motion it would have made without the step extrapolated by a quadratic through the three
 positions before it), and its response over :data:`WINDOW_PERIODS` periods is compared with
 the local model's response to a step arriving at each servo sample, its size fitted. The
-local model is the law's (ffn.control.servo_model: the P-PI servo of Fig. 1 on an inertia,
-the drive's velocity filter), with the documented gains and, per joint, the inertia scale
-of :data:`INERTIA_SCALES` that fits best (a joint's inertia is not its nominal Ktau away
-from home or with coupled links; measured: with Ktau alone the KR 6's rigid arm reads one
-servo sample early at every delay).
-
-A current loop's lag delays the torque, and so the response, by about its time constant:
-the delay found is the reference's plus that, to the nearest sample.
+model has the law's structure (ffn.control.servo_model: the P-PI servo of Fig. 1 on an
+inertia, with the drive's velocity filter) and two things the law's does not: per joint,
+the inertia scale of :data:`INERTIA_SCALES` that fits best (a joint's inertia is not its
+nominal Ktau away from home or with coupled links; measured: with Ktau alone the KR 6's
+rigid arm reads one servo sample early at every delay), and the current-loop lag of
+:data:`LAGS_S` that fits best (a lag delays the torque, and so the response, by about its
+time constant: without it the delay found is the reference's plus the lag). Beyond the
+largest lag tried, the rest of a lag still reads as delay: one sample long on random draws
+with a 0.19-0.30 ms lag.
 """
 
 from __future__ import annotations
