@@ -54,6 +54,8 @@ class ArmModel:
         source: where the servo values come from (``"commissioned"`` or ``"documented"``).
         reference_delay_samples: servo samples of reference delay beyond the whole
             periods (a reference that arrives part of the way into a period).
+        monitor_delay_samples: servo samples of monitor delay beyond the whole periods
+            (a last-sample reading that holds an earlier sample of its period).
         dynamics: the identified inertial parameters
             (:class:`~ffn.ident.dynamics_params.IdentifiedDynamics`), or None.
 
@@ -70,6 +72,7 @@ class ArmModel:
     velocity_filter_s: float = 0.0
     dynamics: Any | None = None
     reference_delay_samples: int = 0
+    monitor_delay_samples: int = 0
 
 
 @dataclass(frozen=True)

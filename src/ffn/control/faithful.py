@@ -49,6 +49,7 @@ from ffn._validate import scalar, vector, whole
 from ffn.control import filtered, fused, kernels, servo_model
 from ffn.control.filtered import FilteredModel
 from ffn.control.law import LawBase, Needs
+from ffn.control.reading import monitor_reading
 from ffn.control.servo_model import (
     MAX_DELAY_PERIODS,
     OUTPUTS,
@@ -113,6 +114,9 @@ class FaithfulLaw(LawBase):
         monitor_mix: the share of the period before in a reading, in [0, 1): a reading
             that lags its period by a fraction of it (a current loop's lag, a delay of a
             few servo periods) holds (1 - mix) of its period and mix of the one before.
+        monitor_delay_samples: for a last-sample reading, servo samples of monitor delay
+            beyond the whole periods, in 0..substeps - 1: the reading holds the torque of
+            the sample that many before the period's last (commissioned).
         velocity_filter_s: the drive's velocity filter [s] (commissioned; 0: the servo
             reads the backward difference of its positions, and dq is the velocity).
         max_force_gain: bound on the model-free external-torque gain 1/cf - 1
@@ -160,6 +164,7 @@ class FaithfulLaw(LawBase):
         reference_delay_samples: int = 0,
         monitor_delay: int = 0,
         monitor_mix: float = 0.0,
+        monitor_delay_samples: int = 0,
         velocity_filter_s: float = 0.0,
         max_force_gain: float = MAX_MODEL_FREE_FORCE_GAIN,
         bias_gain: float = BIAS_GAIN,
@@ -178,10 +183,8 @@ class FaithfulLaw(LawBase):
         tr = rest_time_constant(pending, rest_time_constant_s)
         self.rest_time_constant_s = tr
         self._rest_gain = -float(np.expm1(-self.period_s / tr)) if tr > 0 else 1.0
-        self.monitor_delay = whole("monitor_delay", monitor_delay, MAX_DELAY_PERIODS)
-        self.monitor_mix = scalar("monitor_mix", monitor_mix, nonnegative=True)
-        if self.monitor_mix >= 1.0:
-            raise ParameterError(f"monitor_mix must be in [0, 1), got {self.monitor_mix}")
+        reading = monitor_reading(self.timing, monitor_delay, monitor_mix, monitor_delay_samples)
+        self.monitor_delay, self.monitor_mix, self.monitor_delay_samples = reading
         queued = self.monitor_delay + (1 if self.monitor_mix else 0)
         rest = bool(pending) and tr > 0  # a filtered rest torque to keep
         self._layout = StateLayout(pending, queued, rest)
@@ -276,6 +279,7 @@ class FaithfulLaw(LawBase):
         measured: dict[str, Any] = {
             "average_start": noisy,
             "monitor_mix": model.monitor_mix,
+            "monitor_delay_samples": model.monitor_delay_samples,
             "velocity_filter_s": model.velocity_filter_s,
         }
         return cls(

@@ -325,11 +325,13 @@ def reanchor(
     if law.monitor_sampling == "mean":
         offset = rows[8] / law._k - e_v_mean - mean_z  # observed minus modelled mean z
         modelled = e_v_mean + mean_z  # the reading over Ktau Kv, as the model has it
-    else:
-        dt = law.servo_period_s
-        e_v_last = servo.kp * (qd_prev - q + dt * dq) - (dq - dt * acc)
-        offset = rows[8] / law._k - e_v_last - (z_now - law._dt_ti * e_v_last)
-        modelled = e_v_last + (z_now - law._dt_ti * e_v_last)
+    else:  # one sample's torque, b samples before the period's end, under its reference
+        b = 1 + law.monitor_delay_samples
+        dt = b * law.servo_period_s
+        held = rows[2] if law._steps - b < law.reference_delay_samples else qd_prev
+        e_v_last = servo.kp * (held - q + dt * dq) - (dq - dt * acc)
+        offset = rows[8] / law._k - e_v_last - (z_now - b * law._dt_ti * e_v_last)
+        modelled = e_v_last + (z_now - b * law._dt_ti * e_v_last)
     queue = [rows[lay.monitor_queue + i] for i in range(lay.m)] + [modelled]
     if law.monitor_mix:
         m, mix = law.monitor_delay, law.monitor_mix

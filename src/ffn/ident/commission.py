@@ -38,13 +38,11 @@ from ffn.ident.servo_fit import (
     Hypothesis,
     ServoFit,
     check_prefilter,
-    filtered_means,
     fit_hypothesis,
     fit_servo,
-    fit_velocity_filter,
-    period_means,
     rank,
 )
+from ffn.ident.servo_samples import filtered_means, fit_velocity_filter, period_means
 from ffn.interface import RobotInterface
 from ffn.models.servo import ServoGains
 from ffn.records import ArmModel, Estimates
@@ -119,6 +117,8 @@ class Commissioning:
         monitor_mix: the share of the period before in a reading (:class:`Hypothesis`).
         velocity_filter_s: the drive's velocity filter [s] (0: none found).
         reference_delay_samples: servo samples of reference delay beyond the whole periods.
+        monitor_delay_samples: servo samples of monitor delay beyond the whole periods
+            (a last-sample reading).
 
     """
 
@@ -136,6 +136,7 @@ class Commissioning:
     monitor_mix: float = 0.0
     velocity_filter_s: float = 0.0
     reference_delay_samples: int = 0
+    monitor_delay_samples: int = 0
 
     def arm_model(self, estimates: Estimates, dynamics: Any | None = None) -> ArmModel:
         """What a law may know of the arm: these servo values with ``estimates``."""
@@ -151,6 +152,7 @@ class Commissioning:
             self.velocity_filter_s,
             dynamics,
             self.reference_delay_samples,
+            self.monitor_delay_samples,
         )
 
     def summary(self) -> dict[str, object]:
@@ -160,6 +162,7 @@ class Commissioning:
             "reference_delay_periods": self.reference_delay,
             "reference_delay_samples": self.reference_delay_samples,
             "monitor_delay_periods": self.monitor_delay,
+            "monitor_delay_samples": self.monitor_delay_samples,
             "monitor_sampling": self.monitor_sampling,
             "monitor_mix": self.monitor_mix,
             "velocity_filter_s": self.velocity_filter_s,
@@ -179,6 +182,7 @@ class Commissioning:
                     "reference_delay": h.reference_delay,
                     "reference_delay_samples": h.reference_delay_samples,
                     "monitor_delay": h.monitor_delay,
+                    "monitor_delay_samples": h.monitor_delay_samples,
                     "monitor_sampling": h.monitor_sampling,
                     "monitor_mix": h.monitor_mix,
                     "residual": h.residual,
@@ -299,6 +303,7 @@ def commission(
         best.monitor_sampling == "last",
         best.monitor_mix,
         cfg.prefilter_hz,
+        best.monitor_delay_samples,
     )
     servo = _gains(fits, documented, best)
     if progress is not None:
@@ -310,6 +315,7 @@ def commission(
         reference_delay=best.reference_delay,
         reference_delay_samples=best.reference_delay_samples,
         monitor_delay=best.monitor_delay,
+        monitor_delay_samples=best.monitor_delay_samples,
         monitor_mix=best.monitor_mix,
         velocity_filter_s=velocity_filter,
         monitor_sampling=best.monitor_sampling,

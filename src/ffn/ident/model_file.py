@@ -119,6 +119,7 @@ def _servo_doc(arm: ArmModel) -> dict[str, Any]:
         "reference_delay_samples": arm.reference_delay_samples,
         "monitor_delay_periods": arm.monitor_delay,
         "monitor_mix": arm.monitor_mix,
+        "monitor_delay_samples": arm.monitor_delay_samples,
         "velocity_filter_s": arm.velocity_filter_s,
         "noise_sigma": None if arm.noise_sigma is None else arm.noise_sigma.tolist(),
     }
@@ -162,6 +163,12 @@ def load_model(path: str | os.PathLike[str], robot: Robot) -> ArmModel:
     source = servo.get("source", "commissioned")
     if not isinstance(source, str):
         raise ConfigurationError(f"{p}: servo.source must be a string, got {source!r}")
+    mon_samples = _samples(servo, p, timing, "monitor_delay_samples")
+    if mon_samples and timing.monitor_sampling != "last":
+        raise ConfigurationError(
+            f"{p}: servo.monitor_delay_samples = {mon_samples} needs monitor_sampling "
+            f"'last', got {timing.monitor_sampling!r}"
+        )
     return ArmModel(
         gains,
         timing,
@@ -174,6 +181,7 @@ def load_model(path: str | os.PathLike[str], robot: Robot) -> ArmModel:
         _filter(servo, p),
         dynamics=dynamics,
         reference_delay_samples=_samples(servo, p, timing),
+        monitor_delay_samples=mon_samples,
     )
 
 
@@ -194,13 +202,15 @@ def _filter(servo: dict[str, Any], p: Path) -> float:
     return float(tau)
 
 
-def _samples(servo: dict[str, Any], p: Path, timing: Timing) -> int:
-    """The servo section's part-period reference delay [servo samples] (0 in older files)."""
-    value = servo.get("reference_delay_samples", 0)
+def _samples(
+    servo: dict[str, Any], p: Path, timing: Timing, key: str = "reference_delay_samples"
+) -> int:
+    """The servo section's part-period delay ``key`` [servo samples] (0 in older files)."""
+    value = servo.get(key, 0)
     largest = timing.substeps - 1
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= largest:
         raise ConfigurationError(
-            f"{p}: servo.reference_delay_samples must be a whole number in 0..{largest} "
+            f"{p}: servo.{key} must be a whole number in 0..{largest} "
             f"(servo samples in a period), got {_short(value)}"
         )
     return value

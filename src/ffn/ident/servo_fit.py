@@ -13,12 +13,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.interpolate
 import scipy.optimize
 import scipy.signal
 
 from ffn.errors import ParameterError
 from ffn.ident.motion import Recording
+from ffn.ident.servo_samples import fit_velocity_filter, period_means
 from ffn.models.servo import ServoGains
 from ffn.timing import MONITOR_SAMPLINGS, Timing
 
@@ -37,14 +37,6 @@ __all__ = [
     "period_means",
     "rank",
 ]
-
-#: Velocity filter time constants tried [s]. Chosen: 0 to 1.5 ms in 25 us steps, past the
-#: 0-1 ms of drives (issue 11), at a tenth of a 0.25 ms servo period.
-FILTER_GRID_S = tuple(2.5e-5 * k for k in range(61))
-#: A filter is reported only if it explains the reported velocity this much better than
-#: none (ratio of mean-square errors). Chosen: 0.5: the spline between 1 ms samples leaves
-#: an error floor that a short filter would otherwise fit.
-FILTER_MARGIN = 0.5
 
 #: Largest reference transport delay tried [controller periods]. Chosen: 3, one more than
 #: the 0-2 cycles that external-control interfaces add (KUKA RSI, ABB EGM, Fanuc Stream
@@ -111,6 +103,8 @@ class Hypothesis:
         reference_delay_samples: servo samples of reference delay beyond the whole
             periods: each reference arrives that far into a period, the one before held
             until then.
+        monitor_delay_samples: a last-sample reading's servo samples of delay beyond the
+            whole periods: it holds the sample that many before the period's last.
 
     """
 
@@ -120,100 +114,7 @@ class Hypothesis:
     residual: float
     monitor_mix: float = 0.0
     reference_delay_samples: int = 0
-
-
-def period_means(rec: Recording, period_s: float, substeps: int) -> dict[str, np.ndarray]:
-    """What the servo's samples saw over each recorded period (rows 1..N-1), per joint.
-
-    The period from sample k-1 to sample k: the mean position over its servo samples from
-    the cubic through the end states, and the mean backward-difference velocity (the
-    position change over the period, corrected for the samples' offset); the same at the
-    period's last servo sample.
-    """
-    q0, v0, q1, v1 = rec.q[:-1], rec.dq[:-1], rec.q[1:], rec.dq[1:]
-    s = np.arange(substeps) / substeps
-    h = (
-        np.mean(2 * s**3 - 3 * s**2 + 1),
-        np.mean(s**3 - 2 * s**2 + s) * period_s,
-        np.mean(-2 * s**3 + 3 * s**2),
-        np.mean(s**3 - s**2) * period_s,
-    )
-    mean_q = h[0] * q0 + h[1] * v0 + h[2] * q1 + h[3] * v1
-    mean_v = (q1 - q0) / period_s + (v0 - v1) / substeps
-    last = 1.0 - 1.0 / substeps  # the last servo sample's place in the period
-    hl = (
-        2 * last**3 - 3 * last**2 + 1,
-        (last**3 - 2 * last**2 + last) * period_s,
-        -2 * last**3 + 3 * last**2,
-        (last**3 - last**2) * period_s,
-    )
-    last_q = hl[0] * q0 + hl[1] * v0 + hl[2] * q1 + hl[3] * v1
-    last_v = v1 - (v1 - v0) / substeps  # the backward difference just before the end
-    return {"mean_q": mean_q, "mean_v": mean_v, "last_q": last_q, "last_v": last_v}
-
-
-def _servo_rate(rec: Recording, timing: Timing) -> tuple[np.ndarray, np.ndarray]:
-    """Positions at every servo sample of periods 1..N-1, and backward differences there.
-
-    The positions from a cubic spline through the recorded ones; (K N, n) each.
-    """
-    period, n_sub, ts = timing.controller_period_s, timing.substeps, timing.servo_period_s
-    k = rec.t.shape[0]
-    fine = period * np.arange(k - 1)[:, None] + ts * np.arange(n_sub)[None, :]
-    fine = np.append((fine + rec.t[0]).ravel(), rec.t[-1])
-    q = scipy.interpolate.CubicSpline(rec.t, rec.q, axis=0)(fine)
-    return q[:-1], np.diff(q, axis=0) / ts
-
-
-def _low_pass(x: np.ndarray, dt: float, tau: float) -> np.ndarray:
-    """y_j = y_(j-1) + a (x_j - y_(j-1)), a = 1 - exp(-dt / tau), started at x_0."""
-    if tau == 0.0:
-        return x
-    a = 1.0 - math.exp(-dt / tau)
-    y, _ = scipy.signal.lfilter([a], [1.0, a - 1.0], x, axis=0, zi=(1.0 - a) * x[:1])
-    return np.asarray(y)
-
-
-def fit_velocity_filter(rec: Recording, timing: Timing) -> float:
-    """The drive's velocity filter [s], from the dq the arm reported.
-
-    The first-order filter of the positions' backward differences at the servo period that
-    reproduces the reported dq best; 0 unless it does so :data:`FILTER_MARGIN` better than
-    no filter.
-    """
-    _, raw = _servo_rate(rec, timing)
-    n_sub, ts = timing.substeps, timing.servo_period_s
-    measured = rec.dq[1 : 1 + raw.shape[0] // n_sub]
-    skip = 50  # chosen: 50 periods for the filter's start to be forgotten
-    errors = []
-    for tau in FILTER_GRID_S:
-        reported = _low_pass(raw, ts, tau)[n_sub - 1 :: n_sub]
-        k = min(reported.shape[0], measured.shape[0])
-        errors.append(float(np.mean((reported[skip:k] - measured[skip:k]) ** 2)))
-    best = int(np.argmin(errors))
-    return FILTER_GRID_S[best] if errors[best] < FILTER_MARGIN * errors[0] else 0.0
-
-
-def filtered_means(rec: Recording, timing: Timing, tau: float) -> dict[str, np.ndarray]:
-    """:func:`period_means` for a drive whose servo reads the filtered velocity.
-
-    From the servo-rate reconstruction: the mean position and filtered velocity over each
-    period's servo samples, and both at its last sample (rows as :func:`period_means`).
-    """
-    q, raw = _servo_rate(rec, timing)
-    n_sub = timing.substeps
-    f = _low_pass(raw, timing.servo_period_s, tau)
-    # the servo's samples of period k use f after the previous sample's difference
-    f_used = np.vstack([rec.dq[:1], f[:-1]])
-    periods = q.shape[0] // n_sub
-    shape = (periods, n_sub, q.shape[1])
-    qs, fs = q[: periods * n_sub].reshape(shape), f_used[: periods * n_sub].reshape(shape)
-    return {
-        "mean_q": qs.mean(axis=1),
-        "mean_v": fs.mean(axis=1),
-        "last_q": qs[:, -1],
-        "last_v": fs[:, -1],
-    }
+    monitor_delay_samples: int = 0
 
 
 def fit_servo(
@@ -227,14 +128,16 @@ def fit_servo(
     last: bool = False,
     mix: float = 0.0,
     prefilter_hz: float = PREFILTER_HZ,
+    back: int = 0,
 ) -> ServoFit:
     """Fit tau = K (Kp e - v + z), z' = (Kp e - v) / Ti, to one joint's period samples.
 
     ``seen`` holds the following error e and velocity v the reading's servo samples saw
-    (their mean, or the last sample when ``last``), ``mean`` the period means of both (the
-    integrator sums those), ``torque`` the monitor in N·m; z starts at an unknown constant.
-    Within a period z grows by (Kp e - v) Ts / Ti per servo sample, so the period mean sees
-    (N - 1) / (2 N) of the period's growth and the last sample (N - 1) / N. A reading that
+    (their mean, or one sample's, ``back`` before the last, when ``last``), ``mean`` the
+    period means of both (the integrator sums those), ``torque`` the monitor in N·m; z
+    starts at an unknown constant. Within a period z grows by (Kp e - v) Ts / Ti per servo
+    sample, so the period mean sees (N - 1) / (2 N) of the period's growth and the sample
+    ``back`` before the last (N - 1 - back) / N. A reading that
     lags by ``mix`` of a period holds (1 - mix) of its period and ``mix`` of the one before.
     The residual is fitted through a zero-phase low-pass of corner ``prefilter_hz``
     (:data:`PREFILTER_HZ`; 0: unfiltered); ``residual_rms`` is the unfiltered residual's.
@@ -246,7 +149,7 @@ def fit_servo(
     """
     prefilter = _prefilter(prefilter_hz, period_s, torque.shape[0])
     e, v = seen
-    within = (substeps - 1.0) / substeps if last else (substeps - 1.0) / (2.0 * substeps)
+    within = _within(substeps, last, back)
     se = np.concatenate([[0.0], np.cumsum(mean[0])[:-1]]) * period_s
     sv = np.concatenate([[0.0], np.cumsum(mean[1])[:-1]]) * period_s
     tau_scale = float(np.std(torque)) or 1.0
@@ -324,19 +227,27 @@ def _regressors(
     period_s: float,
     substeps: int,
     last: bool,
+    back: int = 0,
 ) -> np.ndarray:
     """The servo law as a linear regression, (rows, 5): K Kp, -K, K Kp / Ti, -K / Ti, K z0.
 
     The same model as :func:`fit_servo` with its five products of parameters free: a
     linear least-squares fit that ranks the hypotheses quickly.
     """
-    within = (substeps - 1.0) / substeps if last else (substeps - 1.0) / (2.0 * substeps)
+    within = _within(substeps, last, back)
     se = np.concatenate([[0.0], np.cumsum(mean[0])[:-1]]) * period_s
     sv = np.concatenate([[0.0], np.cumsum(mean[1])[:-1]]) * period_s
     w = within * period_s
     return np.column_stack(
         [seen[0], seen[1], se + w * mean[0], sv + w * mean[1], np.ones_like(seen[0])]
     )
+
+
+def _within(substeps: int, last: bool, back: int) -> float:
+    """The share of a period's integral growth a reading sees (mean, or one sample)."""
+    if last:
+        return (substeps - 1.0 - back) / substeps
+    return (substeps - 1.0) / (2.0 * substeps)
 
 
 def _mixed(x: np.ndarray, mix: float) -> np.ndarray:
@@ -363,17 +274,20 @@ def hypothesis_data(
     timing: Timing,
     delays: tuple[int, int, str],
     samples: int = 0,
+    back: int = 0,
 ) -> tuple[np.ndarray, ...]:
     """Per-joint arrays under one hypothesis: e and v seen, their means, torque [N·m].
 
     ``samples``: servo samples of reference delay beyond the ``d`` whole periods; the
     period's mean reference is then that share of the reference before and the rest of
-    its own, and its last sample sees its own.
+    its own, and a sample sees its own from sample ``samples`` on. ``back``: a last-sample
+    reading holds the sample that many before the period's last.
     """
     d, m, sampling = delays
     last = sampling == "last"
-    q_seen = means["last_q"] if last else means["mean_q"]
-    v_seen = means["last_v"] if last else means["mean_v"]
+    tag = f"_{back}" if back else ""
+    q_seen = means["last_q" + tag] if last else means["mean_q"]
+    v_seen = means["last_v" + tag] if last else means["mean_v"]
     q_mean, v_mean = means["mean_q"], means["mean_v"]
     # period k (rows of `means`) runs from sample k to k+1 under the reference written at
     # sample k+1-d; its reading arrives at sample k+1+m
@@ -383,12 +297,14 @@ def hypothesis_data(
     mon = rec.monitor[1 + m + shift : rec.monitor.shape[0] - 1 + m]
     k_rows = min(qd.shape[0], mon.shape[0], q_seen[rows].shape[0])
     torque = mon[:k_rows] * documented.monitor_scale
-    qd_mean = qd[:k_rows]
+    qd_mean = qd_seen = qd[:k_rows]
     if samples:
         phi = samples / timing.substeps
         before = rec.qd[shift - d : shift - d + k_rows]
         qd_mean = phi * before + (1.0 - phi) * qd_mean
-    e = (qd[:k_rows] if last else qd_mean) - q_seen[rows][:k_rows]
+        if timing.substeps - 1 - back < samples:  # the sample read is before the switch
+            qd_seen = before
+    e = (qd_seen if last else qd_mean) - q_seen[rows][:k_rows]
     v = v_seen[rows][:k_rows]
     e_mean = qd_mean - q_mean[rows][:k_rows]
     return e, v, e_mean, v_mean[rows][:k_rows], torque
@@ -401,6 +317,7 @@ def fit_hypothesis(
     last: bool,
     mix: float = 0.0,
     prefilter_hz: float = PREFILTER_HZ,
+    back: int = 0,
 ) -> list[ServoFit]:
     """The nonlinear fit of every joint under one hypothesis (through the prefilter)."""
     e, v, e_mean, v_mean, torque = data
@@ -419,6 +336,7 @@ def fit_hypothesis(
             last=last,
             mix=mix,
             prefilter_hz=prefilter_hz,
+            back=back,
         )
         for j in range(documented.n)
     ]
@@ -442,32 +360,48 @@ def rank(
     delays = [(d, 0) for d in range(MAX_REFERENCE_DELAY + 1)] if reference is None else [reference]
     for d, j in delays:
         for m in MONITOR_DELAYS:
-            for sampling in MONITOR_SAMPLINGS:
-                data = hypothesis_data(rec, means, documented, timing, (d, m, sampling), j)
+            for sampling, back in _readings(timing.substeps):
+                hyp = (d, m, sampling)
+                data = hypothesis_data(rec, means, documented, timing, hyp, j, back)
                 last = sampling == "last"
                 cols = [
                     _regressors(
-                        (data[0][:, j], data[1][:, j]),
-                        (data[2][:, j], data[3][:, j]),
+                        (data[0][:, i], data[1][:, i]),
+                        (data[2][:, i], data[3][:, i]),
                         timing.controller_period_s,
                         timing.substeps,
                         last,
+                        back,
                     )
-                    for j in range(documented.n)
+                    for i in range(documented.n)
                 ]
                 for mix in (0.0,) if last else MONITOR_MIXES:
                     score = float(
                         np.mean(
                             [
-                                _linear_residual(_mixed(a, mix), data[4][:, j])
-                                for j, a in enumerate(cols)
+                                _linear_residual(_mixed(a, mix), data[4][:, i])
+                                for i, a in enumerate(cols)
                             ]
                         )
                     )
-                    ranked.append((score, Hypothesis(d, m, sampling, score, mix, j), data))
+                    h = Hypothesis(d, m, sampling, score, mix, j, back)
+                    ranked.append((score, h, data))
     ranked.sort(key=lambda r: r[0])
     best_mean = next(r for r in ranked if r[1].monitor_sampling == "mean")
     if ranked[0][1].monitor_sampling == "last" and ranked[0][0] > LAST_SAMPLE_MARGIN * best_mean[0]:
         ranked.remove(best_mean)
         ranked.insert(0, best_mean)
     return ranked
+
+
+def _readings(substeps: int) -> list[tuple[str, int]]:
+    """What a reading may hold: the period mean, or one of its samples.
+
+    A sample ``back`` of them before the period's last (a whole period more is a monitor
+    delay of one).
+    """
+    return [
+        (sampling, back)
+        for sampling in MONITOR_SAMPLINGS
+        for back in (range(substeps) if sampling == "last" else (0,))
+    ]
