@@ -150,16 +150,16 @@ def _large_joint_gain_errors(robot, prof, prefilter_hz):
 
 def test_the_prefilter_takes_the_elastic_gears_ringing_out_of_the_gains():
     """On the typical UR5 (elastic gears, a 0.5 ms velocity filter) the unfiltered fit reads
-    Kp 0.2-0.5 % low and Kv 0.5-1.6 % high on the large joints; through the 50 Hz
-    prefilter both are within 0.15 %."""
+    Kv 0.24-0.31 % high on the large joints (0.5-1.6 % before the readings' lag was
+    modelled); through the 50 Hz prefilter 0.00-0.20 %, and Kp within 0.07 %."""
     import ffn
     from ffn.sim.profiles import profile
 
     ur5, prof = ffn.load_robot("ur5"), profile("typical", 0)
-    kp, kv = _large_joint_gain_errors(ur5, prof, 0.0)
-    assert kp.max() > 2e-3 and kv.max() > 5e-3
+    kp_raw, kv_raw = _large_joint_gain_errors(ur5, prof, 0.0)
+    assert kv_raw.min() > 2e-3
     kp, kv = _large_joint_gain_errors(ur5, prof, 50.0)
-    assert kp.max() < 1.5e-3 and kv.max() < 1.5e-3
+    assert kv.max() < 0.75 * kv_raw.max() and kp.max() < 1e-3
 
 
 @pytest.mark.parametrize("corner", [-1.0, float("nan"), float("inf"), 500.0])

@@ -296,15 +296,7 @@ def commission(
         progress("commissioning", 2, 3)
     velocity_filter, ranked = _ranked(rec, documented, timing)
     _, best, data = ranked[0]
-    fits = fit_hypothesis(
-        data,
-        documented,
-        timing,
-        best.monitor_sampling == "last",
-        best.monitor_mix,
-        cfg.prefilter_hz,
-        best.monitor_delay_samples,
-    )
+    fits = fit_hypothesis(data, documented, timing, prefilter_hz=cfg.prefilter_hz)
     servo = _gains(fits, documented, best)
     if progress is not None:
         progress("commissioning", 3, 3)

@@ -26,7 +26,7 @@ __all__ = [
     "LAST_SAMPLE_MARGIN",
     "MAX_REFERENCE_DELAY",
     "MONITOR_DELAYS",
-    "MONITOR_MIXES",
+    "MONITOR_LAGS_S",
     "PREFILTER_HZ",
     "Hypothesis",
     "ServoFit",
@@ -45,10 +45,13 @@ MAX_REFERENCE_DELAY = 3
 #: Monitor delays tried [controller periods]: the reading of the period just ended, or of the
 #: one before it.
 MONITOR_DELAYS = (0, 1)
-#: Shares of the period before in a period-mean reading tried. Chosen: steps of 0.05 from 0
-#: to 0.9: a current loop of 0.05-0.3 ms lags a 1 ms period's mean by 5-30 % of a period,
-#: and a delay of one to three 0.25 ms servo periods by 25-75 %.
-MONITOR_MIXES = tuple(0.05 * k for k in range(19))
+#: Current-loop time constants tried for a last-sample reading [s]. The monitor reports the
+#: motor current, a first-order lag of the servo's torque command: a reading holds a blend
+#: of the command's samples before the one it reports. Chosen: 0 to 0.35 ms in 25 us
+#: steps, past the 0.05-0.3 ms of drives (issue 11), at a tenth of a 0.25 ms servo period.
+MONITOR_LAGS_S = tuple(2.5e-5 * k for k in range(15))
+#: The lag's blend is cut where its weights fall below this (chosen: 1e-4 of the reading).
+LAG_WEIGHT_FLOOR = 1e-4
 #: Corner of the zero-phase low-pass through which the gains are fitted [Hz] (0: none).
 #: The servo law holds at every frequency, but the servo's samples between two 1 ms
 #: recordings are reconstructed (a cubic through the end states, a spline), which is exact
@@ -105,6 +108,8 @@ class Hypothesis:
             until then.
         monitor_delay_samples: a last-sample reading's servo samples of delay beyond the
             whole periods: it holds the sample that many before the period's last.
+        monitor_lag_s: the current loop's time constant a last-sample reading lags by [s]
+            (the reading holds the motor current at that sample, not the command).
 
     """
 
@@ -115,30 +120,25 @@ class Hypothesis:
     monitor_mix: float = 0.0
     reference_delay_samples: int = 0
     monitor_delay_samples: int = 0
+    monitor_lag_s: float = 0.0
 
 
 def fit_servo(
-    seen: tuple[np.ndarray, np.ndarray],
-    mean: tuple[np.ndarray, np.ndarray],
+    inputs: tuple[np.ndarray, ...],
     torque: np.ndarray,
     period_s: float,
-    substeps: int,
     start: tuple[float, float, float],
     *,
-    last: bool = False,
     mix: float = 0.0,
     prefilter_hz: float = PREFILTER_HZ,
-    back: int = 0,
 ) -> ServoFit:
     """Fit tau = K (Kp e - v + z), z' = (Kp e - v) / Ti, to one joint's period samples.
 
-    ``seen`` holds the following error e and velocity v the reading's servo samples saw
-    (their mean, or one sample's, ``back`` before the last, when ``last``), ``mean`` the
-    period means of both (the integrator sums those), ``torque`` the monitor in N·m; z
-    starts at an unknown constant. Within a period z grows by (Kp e - v) Ts / Ti per servo
-    sample, so the period mean sees (N - 1) / (2 N) of the period's growth and the sample
-    ``back`` before the last (N - 1 - back) / N. A reading that
-    lags by ``mix`` of a period holds (1 - mix) of its period and ``mix`` of the one before.
+    ``inputs`` (:func:`reading_inputs`, one joint's columns) hold what the reading saw: the
+    following error E and velocity V, and the integrals of both up to the samples read, SE
+    and SV, so that z = z0 + (Kp SE - SV) / Ti, z0 an unknown constant; ``torque`` is the
+    monitor in N·m. A reading that lags by ``mix`` of a period holds (1 - mix) of its
+    period and ``mix`` of the one before.
     The residual is fitted through a zero-phase low-pass of corner ``prefilter_hz``
     (:data:`PREFILTER_HZ`; 0: unfiltered); ``residual_rms`` is the unfiltered residual's.
 
@@ -148,16 +148,12 @@ def fit_servo(
 
     """
     prefilter = _prefilter(prefilter_hz, period_s, torque.shape[0])
-    e, v = seen
-    within = _within(substeps, last, back)
-    se = np.concatenate([[0.0], np.cumsum(mean[0])[:-1]]) * period_s
-    sv = np.concatenate([[0.0], np.cumsum(mean[1])[:-1]]) * period_s
+    e, v, se, sv = inputs
     tau_scale = float(np.std(torque)) or 1.0
 
     def model(p: np.ndarray) -> np.ndarray:
         gain, kp, inv_ti, z0 = p[0], p[1], p[2], p[3]
-        e_v_mean = kp * mean[0] - mean[1]
-        z = z0 + inv_ti * (kp * se - sv) + inv_ti * within * period_s * e_v_mean
+        z = z0 + inv_ti * (kp * se - sv)
         return _mixed(np.asarray(gain * (kp * e - v + z)), mix)
 
     g0, kp0, ti0 = start
@@ -221,33 +217,80 @@ def _prefilter(corner_hz: float, period_s: float, rows: int) -> Callable[[np.nda
     return lambda x: np.asarray(scipy.signal.filtfilt(b, a, x, padlen=pad))
 
 
-def _regressors(
-    seen: tuple[np.ndarray, np.ndarray],
-    mean: tuple[np.ndarray, np.ndarray],
-    period_s: float,
-    substeps: int,
-    last: bool,
-    back: int = 0,
-) -> np.ndarray:
+def _regressors(inputs: tuple[np.ndarray, ...]) -> np.ndarray:
     """The servo law as a linear regression, (rows, 5): K Kp, -K, K Kp / Ti, -K / Ti, K z0.
 
-    The same model as :func:`fit_servo` with its five products of parameters free: a
-    linear least-squares fit that ranks the hypotheses quickly.
+    The same model as :func:`fit_servo` with its five products of parameters free (one
+    joint's ``inputs``): a linear least-squares fit that ranks the hypotheses quickly.
     """
-    within = _within(substeps, last, back)
-    se = np.concatenate([[0.0], np.cumsum(mean[0])[:-1]]) * period_s
-    sv = np.concatenate([[0.0], np.cumsum(mean[1])[:-1]]) * period_s
-    w = within * period_s
-    return np.column_stack(
-        [seen[0], seen[1], se + w * mean[0], sv + w * mean[1], np.ones_like(seen[0])]
-    )
+    e, v, se, sv = inputs
+    return np.column_stack([e, v, se, sv, np.ones_like(e)])
 
 
-def _within(substeps: int, last: bool, back: int) -> float:
-    """The share of a period's integral growth a reading sees (mean, or one sample)."""
-    if last:
-        return (substeps - 1.0 - back) / substeps
-    return (substeps - 1.0) / (2.0 * substeps)
+def reading_inputs(
+    data: tuple[np.ndarray, ...], period_s: float, substeps: int, sample: int
+) -> tuple[np.ndarray, ...]:
+    """(E, V, SE, SV) of :func:`fit_servo` at one servo sample, all joints.
+
+    From :func:`hypothesis_data`'s arrays for that ``sample``: within a period z grows by
+    (Kp e - v) Ts / Ti per servo sample, so sample j sees j / N of the period's growth.
+    """
+    e, v, e_mean, v_mean = data[:4]
+    w = (sample % substeps) / substeps * period_s
+    zero = np.zeros((1, e.shape[1]))
+    se = np.concatenate([zero, np.cumsum(e_mean, axis=0)[:-1]]) * period_s
+    sv = np.concatenate([zero, np.cumsum(v_mean, axis=0)[:-1]]) * period_s
+    return e, v, se + w * e_mean, sv + w * v_mean
+
+
+def lag_weights(lag_s: float, servo_period_s: float) -> np.ndarray:
+    """Weights of the command's samples (the one read first) in a lagging current's sample.
+
+    A first-order current loop under a command c held over each servo sample: the current
+    i_(j+1) = c_j + (i_j - c_j) e^-x, x = Ts / lag, and the sample's mean current
+    (1 - mu) c_j + mu i_j, mu = (1 - e^-x) / x. The weights sum to 1; [1] without a lag.
+    """
+    if lag_s == 0.0:
+        return np.ones(1)
+    x = servo_period_s / lag_s
+    decay = math.exp(-x)
+    mu = -math.expm1(-x) / x
+    count = 1 + max(1, math.ceil(math.log(LAG_WEIGHT_FLOOR) / -x))
+    tail = mu * (1.0 - decay) * decay ** np.arange(count - 1)
+    return np.concatenate([[1.0 - mu], tail / tail.sum() * mu])
+
+
+def window_weights(sampling: str, lag_s: float, timing: Timing) -> np.ndarray:
+    """Weights of the servo's torque commands in one reading, the latest first.
+
+    The reading's window (one sample, or the period's N samples, ``sampling``) smoothed by
+    the current loop's lag (:func:`lag_weights`); they sum to 1.
+    """
+    n_sub = timing.substeps
+    window = np.ones(1) if sampling == "last" else np.full(n_sub, 1.0 / n_sub)
+    return np.convolve(window, lag_weights(lag_s, timing.servo_period_s))
+
+
+def blended_inputs(
+    by_sample: list[tuple[np.ndarray, ...]], back: int, weights: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """The inputs of a reading that weighs the samples from ``back`` before the last on.
+
+    ``by_sample[j]``: :func:`reading_inputs` at a period's sample j; ``weights[k]`` is the
+    weight of the sample ``back`` + k before the last, which for ``back`` + k >= N lies in
+    an earlier period (its rows that many periods earlier).
+    """
+    n_sub = len(by_sample)
+    out = [np.zeros_like(x) for x in by_sample[0]]
+    for k, weight in enumerate(weights):
+        periods, within = divmod(back + k, n_sub)
+        for total, x in zip(out, by_sample[n_sub - 1 - within], strict=True):
+            if periods:
+                total[periods:] += weight * x[:-periods]
+                total[:periods] += weight * x[:1]
+            else:
+                total += weight * x
+    return tuple(out)
 
 
 def _mixed(x: np.ndarray, mix: float) -> np.ndarray:
@@ -272,22 +315,21 @@ def hypothesis_data(
     means: dict[str, np.ndarray],
     documented: ServoGains,
     timing: Timing,
-    delays: tuple[int, int, str],
+    delays: tuple[int, int],
     samples: int = 0,
-    back: int = 0,
+    sample: int = -1,
 ) -> tuple[np.ndarray, ...]:
-    """Per-joint arrays under one hypothesis: e and v seen, their means, torque [N·m].
+    """Per-joint arrays under one hypothesis: e, v at one servo sample, their means, torque.
 
-    ``samples``: servo samples of reference delay beyond the ``d`` whole periods; the
-    period's mean reference is then that share of the reference before and the rest of
-    its own, and a sample sees its own from sample ``samples`` on. ``back``: a last-sample
-    reading holds the sample that many before the period's last.
+    ``delays``: the reference's whole periods d and the monitor's m. ``samples``: servo
+    samples of reference delay beyond the d; the period's mean reference is then that share
+    of the reference before and the rest of its own, and a sample sees its own from sample
+    ``samples`` on. ``sample``: which of the period's samples (-1: its last). The torque
+    is the monitor's, in N·m.
     """
-    d, m, sampling = delays
-    last = sampling == "last"
-    tag = f"_{back}" if back else ""
-    q_seen = means["last_q" + tag] if last else means["mean_q"]
-    v_seen = means["last_v" + tag] if last else means["mean_v"]
+    d, m = delays
+    sample %= timing.substeps
+    q_seen, v_seen = means["q"][sample], means["v"][sample]
     q_mean, v_mean = means["mean_q"], means["mean_v"]
     # period k (rows of `means`) runs from sample k to k+1 under the reference written at
     # sample k+1-d; its reading arrives at sample k+1+m
@@ -302,9 +344,9 @@ def hypothesis_data(
         phi = samples / timing.substeps
         before = rec.qd[shift - d : shift - d + k_rows]
         qd_mean = phi * before + (1.0 - phi) * qd_mean
-        if timing.substeps - 1 - back < samples:  # the sample read is before the switch
+        if sample < samples:  # the sample is before the reference's switch
             qd_seen = before
-    e = (qd_seen if last else qd_mean) - q_seen[rows][:k_rows]
+    e = qd_seen - q_seen[rows][:k_rows]
     v = v_seen[rows][:k_rows]
     e_mean = qd_mean - q_mean[rows][:k_rows]
     return e, v, e_mean, v_mean[rows][:k_rows], torque
@@ -314,29 +356,27 @@ def fit_hypothesis(
     data: tuple[np.ndarray, ...],
     documented: ServoGains,
     timing: Timing,
-    last: bool,
     mix: float = 0.0,
     prefilter_hz: float = PREFILTER_HZ,
-    back: int = 0,
 ) -> list[ServoFit]:
-    """The nonlinear fit of every joint under one hypothesis (through the prefilter)."""
-    e, v, e_mean, v_mean, torque = data
+    """The nonlinear fit of every joint under one hypothesis (through the prefilter).
+
+    ``data``: the hypothesis's (E, V, SE, SV, torque) from :func:`rank`, its reading's
+    window, delay and lag already in them (``mix`` 0 then).
+    """
+    *inputs, torque = data
     return [
         fit_servo(
-            (e[:, j], v[:, j]),
-            (e_mean[:, j], v_mean[:, j]),
+            tuple(x[:, j] for x in inputs),
             torque[:, j],
             timing.controller_period_s,
-            timing.substeps,
             (
                 float(documented.ktau[j] * documented.kv[j]),
                 float(documented.kp[j]),
                 float(documented.ti[j]),
             ),
-            last=last,
             mix=mix,
             prefilter_hz=prefilter_hz,
-            back=back,
         )
         for j in range(documented.n)
     ]
@@ -353,39 +393,30 @@ def rank(
 
     ``reference``: the reference delay (whole periods, servo samples beyond them) when it
     is known (ffn.ident.delay_fit); None: every whole delay up to
-    :data:`MAX_REFERENCE_DELAY` is tried. A last-sample hypothesis must beat the best
-    period-mean one by :data:`LAST_SAMPLE_MARGIN` to rank first.
+    :data:`MAX_REFERENCE_DELAY` is tried. A reading, a period mean or a last sample, is
+    tried at each of the period's servo samples of delay beyond the monitor's whole periods
+    and with each current-loop lag of :data:`MONITOR_LAGS_S` (:func:`window_weights`). A last-sample
+    hypothesis must beat the best period-mean one by :data:`LAST_SAMPLE_MARGIN` to rank
+    first.
     """
-    ranked = []
+    ranked: list[tuple[float, Hypothesis, tuple[np.ndarray, ...]]] = []
     delays = [(d, 0) for d in range(MAX_REFERENCE_DELAY + 1)] if reference is None else [reference]
+    period, n_sub = timing.controller_period_s, timing.substeps
     for d, j in delays:
         for m in MONITOR_DELAYS:
-            for sampling, back in _readings(timing.substeps):
-                hyp = (d, m, sampling)
-                data = hypothesis_data(rec, means, documented, timing, hyp, j, back)
-                last = sampling == "last"
-                cols = [
-                    _regressors(
-                        (data[0][:, i], data[1][:, i]),
-                        (data[2][:, i], data[3][:, i]),
-                        timing.controller_period_s,
-                        timing.substeps,
-                        last,
-                        back,
-                    )
-                    for i in range(documented.n)
-                ]
-                for mix in (0.0,) if last else MONITOR_MIXES:
-                    score = float(
-                        np.mean(
-                            [
-                                _linear_residual(_mixed(a, mix), data[4][:, i])
-                                for i, a in enumerate(cols)
-                            ]
-                        )
-                    )
-                    h = Hypothesis(d, m, sampling, score, mix, j, back)
-                    ranked.append((score, h, data))
+            by_sample = []
+            for sample in range(n_sub):
+                data = hypothesis_data(rec, means, documented, timing, (d, m), j, sample)
+                by_sample.append(reading_inputs(data, period, n_sub, sample))
+            torque = data[4]
+            for sampling in MONITOR_SAMPLINGS:
+                for lag in MONITOR_LAGS_S:
+                    weights = window_weights(sampling, lag, timing)
+                    for back in range(n_sub):
+                        inputs = blended_inputs(by_sample, back, weights)
+                        score = _score(inputs, torque)
+                        h = _hypothesis((d, j), (m, back), sampling, lag, score, n_sub)
+                        ranked.append((score, h, (*inputs, torque)))
     ranked.sort(key=lambda r: r[0])
     best_mean = next(r for r in ranked if r[1].monitor_sampling == "mean")
     if ranked[0][1].monitor_sampling == "last" and ranked[0][0] > LAST_SAMPLE_MARGIN * best_mean[0]:
@@ -394,14 +425,26 @@ def rank(
     return ranked
 
 
-def _readings(substeps: int) -> list[tuple[str, int]]:
-    """What a reading may hold: the period mean, or one of its samples.
+def _score(inputs: tuple[np.ndarray, ...], torque: np.ndarray) -> float:
+    """The joints' mean linear-fit residual (:func:`_linear_residual`) of one reading."""
+    cols = [_regressors(tuple(x[:, i] for x in inputs)) for i in range(torque.shape[1])]
+    return float(np.mean([_linear_residual(a, torque[:, i]) for i, a in enumerate(cols)]))
 
-    A sample ``back`` of them before the period's last (a whole period more is a monitor
-    delay of one).
+
+def _hypothesis(
+    reference: tuple[int, int],
+    monitor: tuple[int, int],
+    sampling: str,
+    lag_s: float,
+    score: float,
+    substeps: int,
+) -> Hypothesis:
+    """A reading's hypothesis as the law takes it.
+
+    A period mean's samples of delay become its mix (the share of the period before in
+    it), a last sample's its samples of delay.
     """
-    return [
-        (sampling, back)
-        for sampling in MONITOR_SAMPLINGS
-        for back in (range(substeps) if sampling == "last" else (0,))
-    ]
+    (d, j), (m, back) = reference, monitor
+    if sampling == "mean":
+        return Hypothesis(d, m, sampling, score, back / substeps, j, 0, lag_s)
+    return Hypothesis(d, m, sampling, score, 0.0, j, back, lag_s)

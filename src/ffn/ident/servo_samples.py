@@ -40,9 +40,9 @@ def period_means(rec: Recording, period_s: float, substeps: int) -> dict[str, np
 
     The period from sample k-1 to sample k: the mean position over its servo samples from
     the cubic through the end states, and the mean backward-difference velocity (the
-    position change over the period, corrected for the samples' offset); the same at the
-    period's last servo sample (``last_q``, ``last_v``), and at each sample b = 1..N-1
-    before it (``last_q_b``, ``last_v_b``).
+    position change over the period, corrected for the samples' offset); and at each of the
+    period's servo samples j = 0..N-1, at its place j / N in the period (``q``,
+    ``v``: shape (N, rows, n)).
     """
     q0, v0, q1, v1 = rec.q[:-1], rec.dq[:-1], rec.q[1:], rec.dq[1:]
     s = np.arange(substeps) / substeps
@@ -54,26 +54,18 @@ def period_means(rec: Recording, period_s: float, substeps: int) -> dict[str, np
     )
     mean_q = h[0] * q0 + h[1] * v0 + h[2] * q1 + h[3] * v1
     mean_v = (q1 - q0) / period_s + (v0 - v1) / substeps
-    last = 1.0 - 1.0 / substeps  # the last servo sample's place in the period
-    hl = (
-        2 * last**3 - 3 * last**2 + 1,
-        (last**3 - 2 * last**2 + last) * period_s,
-        -2 * last**3 + 3 * last**2,
-        (last**3 - last**2) * period_s,
+    p = s[:, None, None]  # each sample's place in the period
+    q = (
+        (2 * p**3 - 3 * p**2 + 1) * q0
+        + (p**3 - 2 * p**2 + p) * period_s * v0
+        + (-2 * p**3 + 3 * p**2) * q1
+        + (p**3 - p**2) * period_s * v1
     )
-    last_q = hl[0] * q0 + hl[1] * v0 + hl[2] * q1 + hl[3] * v1
-    last_v = v1 - (v1 - v0) / substeps  # the backward difference just before the end
-    out = {"mean_q": mean_q, "mean_v": mean_v, "last_q": last_q, "last_v": last_v}
-    for back in range(1, substeps):
-        p = 1.0 - (1.0 + back) / substeps  # the sample's place in the period
-        out[f"last_q_{back}"] = (
-            (2 * p**3 - 3 * p**2 + 1) * q0
-            + (p**3 - 2 * p**2 + p) * period_s * v0
-            + (-2 * p**3 + 3 * p**2) * q1
-            + (p**3 - p**2) * period_s * v1
-        )
-        out[f"last_v_{back}"] = v0 + p * (v1 - v0)
-    return out
+    # the backward differences: linear between the end states, less the half sample they
+    # lag by, so that their mean is the period's (exact under a constant acceleration)
+    v = v0 + p * (v1 - v0)
+    v += mean_v - v.mean(axis=0)
+    return {"mean_q": mean_q, "mean_v": mean_v, "q": q, "v": v}
 
 
 def _servo_rate(rec: Recording, timing: Timing) -> tuple[np.ndarray, np.ndarray]:
@@ -122,7 +114,7 @@ def filtered_means(rec: Recording, timing: Timing, tau: float) -> dict[str, np.n
     """:func:`period_means` for a drive whose servo reads the filtered velocity.
 
     From the servo-rate reconstruction: the mean position and filtered velocity over each
-    period's servo samples, and both at its last sample (rows as :func:`period_means`).
+    period's servo samples, and both at each sample (rows as :func:`period_means`).
     """
     q, raw = _servo_rate(rec, timing)
     n_sub = timing.substeps
@@ -135,10 +127,6 @@ def filtered_means(rec: Recording, timing: Timing, tau: float) -> dict[str, np.n
     return {
         "mean_q": qs.mean(axis=1),
         "mean_v": fs.mean(axis=1),
-        "last_q": qs[:, -1],
-        "last_v": fs[:, -1],
-    } | {
-        f"last_{name}_{back}": x[:, -1 - back]
-        for back in range(1, n_sub)
-        for name, x in (("q", qs), ("v", fs))
+        "q": qs.transpose(1, 0, 2),
+        "v": fs.transpose(1, 0, 2),
     }
