@@ -262,6 +262,14 @@ CASES = {
         {"reference_delay_samples": 1},
         Timing(1e-3, 2.5e-4, "last"),
     ),
+    "last-sample": (
+        "faithful",
+        0.8,
+        0.3,
+        0.1,
+        {"reference_delay_samples": 3, "monitor_delay_samples": 2, "monitor_delay": 1},
+        Timing(1e-3, 2.5e-4, "last"),
+    ),
     "model": ("faithful-model", 0.5, 0.5, 0.2, {}, Timing()),
 }
 # the tuned cases again without the start's running mean (it lasts 200 steps at 1 ms, past
@@ -270,6 +278,11 @@ CASES |= {
     f"{case}-steady": (*CASES[case][:4], dict(CASES[case][4], average_start=False), Timing())
     for case in ("delays", "mix", "filter", "all", "part", "part-filter")
 }
+CASES["last-sample-steady"] = (
+    *CASES["last-sample"][:4],
+    dict(CASES["last-sample"][4], average_start=False),
+    CASES["last-sample"][5],
+)
 REFERENCES = {"paper": ReferencePaper, "faithful": ReferenceFaithful}
 
 

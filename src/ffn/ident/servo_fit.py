@@ -57,11 +57,12 @@ LAG_WEIGHT_FLOOR = 1e-4
 #: recordings are reconstructed (a cubic through the end states, a spline), which is exact
 #: only for motion slow against the period. An elastic gear rings at tens to hundreds of Hz
 #: after every reference step; there the reconstruction's error is correlated with the
-#: regressors and biases the gains (measured on the ``typical`` UR5: Kp -0.2 to -0.5 %, K
-#: +0.5 to +1.6 % on the three large joints, against -0.04 to +0.01 % and +0.0 to +0.2 %
-#: with rigid gears). Fitting the band below the corner leaves that error out and costs only
-#: data. Chosen: 50 Hz, a tenth of the 1 ms period's 500 Hz band; 20 and 100 Hz gave the
-#: UR5's and KR 6's large-joint gains to within 0.06 % of 50 Hz's (docs/commissioning.md).
+#: regressors and biases the gains (measured on the ``typical`` UR5, the reading's lag
+#: fitted: Kv +0.24 to +0.31 % on the three large joints, +0.00 to +0.20 % through the
+#: filter; docs/commissioning.md). Fitting the band below the corner leaves that error out
+#: and costs only data. Chosen: 50 Hz, a tenth of the 1 ms period's 500 Hz band; 20 and
+#: 100 Hz gave the UR5's and KR 6's large-joint gains to within 0.06 % of 50 Hz's (measured
+#: before the reading's lag was fitted).
 PREFILTER_HZ = 50.0
 #: A last-sample reading is preferred to a period mean only if it explains the monitor this
 #: much better (residual ratio). Chosen: 0.8; the two differ by a fraction of the P part's
@@ -108,8 +109,8 @@ class Hypothesis:
             until then.
         monitor_delay_samples: a last-sample reading's servo samples of delay beyond the
             whole periods: it holds the sample that many before the period's last.
-        monitor_lag_s: the current loop's time constant a last-sample reading lags by [s]
-            (the reading holds the motor current at that sample, not the command).
+        monitor_lag_s: the current loop's time constant a reading lags by [s] (it holds
+            the motor current, not the command).
 
     """
 
@@ -318,19 +319,21 @@ def hypothesis_data(
     delays: tuple[int, int],
     samples: int = 0,
     sample: int = -1,
+    velocity: str = "v",
 ) -> tuple[np.ndarray, ...]:
     """Per-joint arrays under one hypothesis: e, v at one servo sample, their means, torque.
 
     ``delays``: the reference's whole periods d and the monitor's m. ``samples``: servo
     samples of reference delay beyond the d; the period's mean reference is then that share
     of the reference before and the rest of its own, and a sample sees its own from sample
-    ``samples`` on. ``sample``: which of the period's samples (-1: its last). The torque
-    is the monitor's, in N·m.
+    ``samples`` on. ``sample``: which of the period's samples (-1: its last). ``velocity``:
+    the servo's velocity at its samples, ``means[velocity]``. The torque is the monitor's,
+    in N·m.
     """
     d, m = delays
     sample %= timing.substeps
-    q_seen, v_seen = means["q"][sample], means["v"][sample]
-    q_mean, v_mean = means["mean_q"], means["mean_v"]
+    q_seen, v_seen = means["q"][sample], means[velocity][sample]
+    q_mean, v_mean = means["mean_q"], means[velocity].mean(axis=0)  # what z integrates
     # period k (rows of `means`) runs from sample k to k+1 under the reference written at
     # sample k+1-d; its reading arrives at sample k+1+m
     shift = MAX_REFERENCE_DELAY + 1
@@ -404,12 +407,16 @@ def rank(
     period, n_sub = timing.controller_period_s, timing.substeps
     for d, j in delays:
         for m in MONITOR_DELAYS:
-            by_sample = []
-            for sample in range(n_sub):
-                data = hypothesis_data(rec, means, documented, timing, (d, m), j, sample)
-                by_sample.append(reading_inputs(data, period, n_sub, sample))
+            seen: dict[str, list[tuple[np.ndarray, ...]]] = {}
+            for velocity in ("v", "v_one"):  # over samples their exact mean; one its own
+                seen[velocity] = []
+                for sample in range(n_sub):
+                    hyp = (d, m)
+                    data = hypothesis_data(rec, means, documented, timing, hyp, j, sample, velocity)
+                    seen[velocity].append(reading_inputs(data, period, n_sub, sample))
             torque = data[4]
             for sampling in MONITOR_SAMPLINGS:
+                by_sample = seen["v" if sampling == "mean" else "v_one"]
                 for lag in MONITOR_LAGS_S:
                     weights = window_weights(sampling, lag, timing)
                     for back in range(n_sub):

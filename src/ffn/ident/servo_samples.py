@@ -42,7 +42,8 @@ def period_means(rec: Recording, period_s: float, substeps: int) -> dict[str, np
     the cubic through the end states, and the mean backward-difference velocity (the
     position change over the period, corrected for the samples' offset); and at each of the
     period's servo samples j = 0..N-1, at its place j / N in the period (``q``,
-    ``v``: shape (N, rows, n)).
+    ``v``: shape (N, rows, n), each period's mean exact); ``v_one`` the velocity interpolated
+    linearly between the end states, for one sample read alone (the law's model of it).
     """
     q0, v0, q1, v1 = rec.q[:-1], rec.dq[:-1], rec.q[1:], rec.dq[1:]
     s = np.arange(substeps) / substeps
@@ -61,11 +62,12 @@ def period_means(rec: Recording, period_s: float, substeps: int) -> dict[str, np
         + (-2 * p**3 + 3 * p**2) * q1
         + (p**3 - p**2) * period_s * v1
     )
-    # the backward differences: linear between the end states, less the half sample they
-    # lag by, so that their mean is the period's (exact under a constant acceleration)
-    v = v0 + p * (v1 - v0)
-    v += mean_v - v.mean(axis=0)
-    return {"mean_q": mean_q, "mean_v": mean_v, "q": q, "v": v}
+    # each sample's velocity, linear between the end states (``v_one``, what a one-sample
+    # reading and the law's model of it use), and the same shifted so that the period's
+    # mean is its exact backward-difference mean (``v``, for a reading over samples)
+    one = v0 + p * (v1 - v0)
+    v = one + (mean_v - one.mean(axis=0))
+    return {"mean_q": mean_q, "mean_v": mean_v, "q": q, "v": v, "v_one": one}
 
 
 def _servo_rate(rec: Recording, timing: Timing) -> tuple[np.ndarray, np.ndarray]:
@@ -129,4 +131,5 @@ def filtered_means(rec: Recording, timing: Timing, tau: float) -> dict[str, np.n
         "mean_v": fs.mean(axis=1),
         "q": qs.transpose(1, 0, 2),
         "v": fs.transpose(1, 0, 2),
+        "v_one": fs.transpose(1, 0, 2),
     }
