@@ -20,7 +20,7 @@ from ffn.errors import ParameterError
 from ffn.ident.motion import Recording
 from ffn.ident.servo_samples import fit_velocity_filter, period_means
 from ffn.models.servo import ServoGains
-from ffn.timing import MONITOR_SAMPLINGS, Timing
+from ffn.timing import Timing
 
 __all__ = [
     "LAST_SAMPLE_MARGIN",
@@ -408,15 +408,18 @@ def rank(
     for d, j in delays:
         for m in MONITOR_DELAYS:
             seen: dict[str, list[tuple[np.ndarray, ...]]] = {}
-            for velocity in ("v", "v_one"):  # over samples their exact mean; one its own
+            for velocity in ("v", "v_one"):
                 seen[velocity] = []
                 for sample in range(n_sub):
                     hyp = (d, m)
                     data = hypothesis_data(rec, means, documented, timing, hyp, j, sample, velocity)
                     seen[velocity].append(reading_inputs(data, period, n_sub, sample))
             torque = data[4]
-            for sampling in MONITOR_SAMPLINGS:
-                by_sample = seen["v" if sampling == "mean" else "v_one"]
+            # a mean over the backward differences or over the velocities at the samples
+            # (a servo that reads the joint's velocity), one sample at its own velocity
+            readings = [("mean", "v"), ("mean", "v_one"), ("last", "v_one")]
+            for sampling, velocity in readings:
+                by_sample = seen[velocity]
                 for lag in MONITOR_LAGS_S:
                     weights = window_weights(sampling, lag, timing)
                     for back in range(n_sub):
