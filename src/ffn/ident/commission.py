@@ -231,7 +231,7 @@ def _gains(fits: list[ServoFit], documented: ServoGains, best: Hypothesis) -> Se
 
 def _ranked(
     rec: Recording, documented: ServoGains, timing: Timing
-) -> tuple[float, list[tuple[float, Hypothesis, tuple[np.ndarray, ...]]]]:
+) -> tuple[float, list[tuple[float, Hypothesis]], tuple[np.ndarray, ...]]:
     """The velocity filter, then the hypotheses at the reference delay the positions show.
 
     Where the positions do not resolve it (``DelayFit.resolved``), every whole delay is
@@ -247,7 +247,7 @@ def _ranked(
         rec, documented, timing, velocity_filter, MAX_REFERENCE_DELAY * timing.substeps
     )
     reference = (delay.periods, delay.part) if delay.resolved else None
-    return velocity_filter, rank(rec, means, documented, timing, reference)
+    return velocity_filter, *rank(rec, means, documented, timing, reference)
 
 
 def commission(
@@ -294,8 +294,8 @@ def commission(
     rec = driver._run(np.vstack([refs, np.tile(home, (round(0.2 / period), 1))]))
     if progress is not None:
         progress("commissioning", 2, 3)
-    velocity_filter, ranked = _ranked(rec, documented, timing)
-    _, best, data = ranked[0]
+    velocity_filter, ranked, data = _ranked(rec, documented, timing)
+    best = ranked[0][1]
     fits = fit_hypothesis(data, documented, timing, prefilter_hz=cfg.prefilter_hz)
     servo = _gains(fits, documented, best)
     if progress is not None:

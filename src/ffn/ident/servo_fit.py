@@ -18,6 +18,7 @@ import scipy.signal
 
 from ffn.errors import ParameterError
 from ffn.ident.motion import Recording
+from ffn.ident.readings import ReadingScores, blended_inputs, window_weights
 from ffn.ident.servo_samples import fit_velocity_filter, period_means
 from ffn.models.servo import ServoGains
 from ffn.timing import Timing
@@ -50,8 +51,6 @@ MONITOR_DELAYS = (0, 1)
 #: of the command's samples before the one it reports. Chosen: 0 to 0.35 ms in 25 us
 #: steps, past the 0.05-0.3 ms of drives (issue 11), at a tenth of a 0.25 ms servo period.
 MONITOR_LAGS_S = tuple(2.5e-5 * k for k in range(15))
-#: The lag's blend is cut where its weights fall below this (chosen: 1e-4 of the reading).
-LAG_WEIGHT_FLOOR = 1e-4
 #: Corner of the zero-phase low-pass through which the gains are fitted [Hz] (0: none).
 #: The servo law holds at every frequency, but the servo's samples between two 1 ms
 #: recordings are reconstructed (a cubic through the end states, a spline), which is exact
@@ -218,16 +217,6 @@ def _prefilter(corner_hz: float, period_s: float, rows: int) -> Callable[[np.nda
     return lambda x: np.asarray(scipy.signal.filtfilt(b, a, x, padlen=pad))
 
 
-def _regressors(inputs: tuple[np.ndarray, ...]) -> np.ndarray:
-    """The servo law as a linear regression, (rows, 5): K Kp, -K, K Kp / Ti, -K / Ti, K z0.
-
-    The same model as :func:`fit_servo` with its five products of parameters free (one
-    joint's ``inputs``): a linear least-squares fit that ranks the hypotheses quickly.
-    """
-    e, v, se, sv = inputs
-    return np.column_stack([e, v, se, sv, np.ones_like(e)])
-
-
 def reading_inputs(
     data: tuple[np.ndarray, ...], period_s: float, substeps: int, sample: int
 ) -> tuple[np.ndarray, ...]:
@@ -244,56 +233,6 @@ def reading_inputs(
     return e, v, se + w * e_mean, sv + w * v_mean
 
 
-def lag_weights(lag_s: float, servo_period_s: float) -> np.ndarray:
-    """Weights of the command's samples (the one read first) in a lagging current's sample.
-
-    A first-order current loop under a command c held over each servo sample: the current
-    i_(j+1) = c_j + (i_j - c_j) e^-x, x = Ts / lag, and the sample's mean current
-    (1 - mu) c_j + mu i_j, mu = (1 - e^-x) / x. The weights sum to 1; [1] without a lag.
-    """
-    if lag_s == 0.0:
-        return np.ones(1)
-    x = servo_period_s / lag_s
-    decay = math.exp(-x)
-    mu = -math.expm1(-x) / x
-    count = 1 + max(1, math.ceil(math.log(LAG_WEIGHT_FLOOR) / -x))
-    tail = mu * (1.0 - decay) * decay ** np.arange(count - 1)
-    return np.concatenate([[1.0 - mu], tail / tail.sum() * mu])
-
-
-def window_weights(sampling: str, lag_s: float, timing: Timing) -> np.ndarray:
-    """Weights of the servo's torque commands in one reading, the latest first.
-
-    The reading's window (one sample, or the period's N samples, ``sampling``) smoothed by
-    the current loop's lag (:func:`lag_weights`); they sum to 1.
-    """
-    n_sub = timing.substeps
-    window = np.ones(1) if sampling == "last" else np.full(n_sub, 1.0 / n_sub)
-    return np.convolve(window, lag_weights(lag_s, timing.servo_period_s))
-
-
-def blended_inputs(
-    by_sample: list[tuple[np.ndarray, ...]], back: int, weights: np.ndarray
-) -> tuple[np.ndarray, ...]:
-    """The inputs of a reading that weighs the samples from ``back`` before the last on.
-
-    ``by_sample[j]``: :func:`reading_inputs` at a period's sample j; ``weights[k]`` is the
-    weight of the sample ``back`` + k before the last, which for ``back`` + k >= N lies in
-    an earlier period (its rows that many periods earlier).
-    """
-    n_sub = len(by_sample)
-    out = [np.zeros_like(x) for x in by_sample[0]]
-    for k, weight in enumerate(weights):
-        periods, within = divmod(back + k, n_sub)
-        for total, x in zip(out, by_sample[n_sub - 1 - within], strict=True):
-            if periods:
-                total[periods:] += weight * x[:-periods]
-                total[:periods] += weight * x[:1]
-            else:
-                total += weight * x
-    return tuple(out)
-
-
 def _mixed(x: np.ndarray, mix: float) -> np.ndarray:
     """(1 - mix) x_k + mix x_(k-1) along the first axis (the first row kept)."""
     if mix == 0.0:
@@ -301,14 +240,6 @@ def _mixed(x: np.ndarray, mix: float) -> np.ndarray:
     out = np.array(x, dtype=float)
     out[1:] = (1.0 - mix) * x[1:] + mix * x[:-1]
     return out
-
-
-def _linear_residual(a: np.ndarray, torque: np.ndarray) -> float:
-    """Residual RMS of the linear fit over the torque's RMS variation."""
-    coef = np.linalg.lstsq(a, torque, rcond=None)[0]
-    fitted = a @ coef
-    scale = float(np.std(fitted)) or 1.0
-    return float(np.sqrt(np.mean((fitted - torque) ** 2))) / scale
 
 
 def hypothesis_data(
@@ -391,54 +322,71 @@ def rank(
     documented: ServoGains,
     timing: Timing,
     reference: tuple[int, int] | None = None,
-) -> list[tuple[float, Hypothesis, tuple[np.ndarray, ...]]]:
-    """Every hypothesis with its joints' mean linear-fit residual, best first.
+) -> tuple[list[tuple[float, Hypothesis]], tuple[np.ndarray, ...]]:
+    """Every hypothesis with its joints' mean linear-fit residual, best first, and the best's data.
 
     ``reference``: the reference delay (whole periods, servo samples beyond them) when it
     is known (ffn.ident.delay_fit); None: every whole delay up to
     :data:`MAX_REFERENCE_DELAY` is tried. A reading, a period mean or a last sample, is
     tried at each of the period's servo samples of delay beyond the monitor's whole periods
-    and with each current-loop lag of :data:`MONITOR_LAGS_S` (:func:`window_weights`). A last-sample
-    hypothesis must beat the best period-mean one by :data:`LAST_SAMPLE_MARGIN` to rank
-    first.
+    and with each current-loop lag of :data:`MONITOR_LAGS_S` (:func:`window_weights`). A
+    last-sample hypothesis must beat the best period-mean one by :data:`LAST_SAMPLE_MARGIN`
+    to rank first. The data, (E, V, SE, SV, torque) for :func:`fit_hypothesis`, are kept for
+    the first only (each hypothesis's would be a copy of the recording).
     """
-    ranked: list[tuple[float, Hypothesis, tuple[np.ndarray, ...]]] = []
+    scored: list[tuple[float, Hypothesis, tuple[int, int, int, str, int, np.ndarray]]] = []
     delays = [(d, 0) for d in range(MAX_REFERENCE_DELAY + 1)] if reference is None else [reference]
-    period, n_sub = timing.controller_period_s, timing.substeps
+    n_sub = timing.substeps
+    # a mean over the backward differences or over the velocities at the samples (a servo
+    # that reads the joint's velocity), one sample at its own velocity
+    readings = [("mean", "v"), ("mean", "v_one"), ("last", "v_one")]
+    weights = {
+        (sampling, lag): window_weights(sampling, lag, timing)
+        for sampling in ("mean", "last")
+        for lag in MONITOR_LAGS_S
+    }
+    reach = n_sub - 1 + max(len(w) for w in weights.values())
     for d, j in delays:
         for m in MONITOR_DELAYS:
-            seen: dict[str, list[tuple[np.ndarray, ...]]] = {}
             for velocity in ("v", "v_one"):
-                seen[velocity] = []
-                for sample in range(n_sub):
-                    hyp = (d, m)
-                    data = hypothesis_data(rec, means, documented, timing, hyp, j, sample, velocity)
-                    seen[velocity].append(reading_inputs(data, period, n_sub, sample))
-            torque = data[4]
-            # a mean over the backward differences or over the velocities at the samples
-            # (a servo that reads the joint's velocity), one sample at its own velocity
-            readings = [("mean", "v"), ("mean", "v_one"), ("last", "v_one")]
-            for sampling, velocity in readings:
-                by_sample = seen[velocity]
-                for lag in MONITOR_LAGS_S:
-                    weights = window_weights(sampling, lag, timing)
-                    for back in range(n_sub):
-                        inputs = blended_inputs(by_sample, back, weights)
-                        score = _score(inputs, torque)
-                        h = _hypothesis((d, j), (m, back), sampling, lag, score, n_sub)
-                        ranked.append((score, h, (*inputs, torque)))
-    ranked.sort(key=lambda r: r[0])
-    best_mean = next(r for r in ranked if r[1].monitor_sampling == "mean")
-    if ranked[0][1].monitor_sampling == "last" and ranked[0][0] > LAST_SAMPLE_MARGIN * best_mean[0]:
-        ranked.remove(best_mean)
-        ranked.insert(0, best_mean)
-    return ranked
+                by_sample, torque = _by_sample(rec, means, documented, timing, (d, j, m), velocity)
+                scores = ReadingScores(by_sample, torque, reach)
+                for sampling in [r for r, v in readings if v == velocity]:
+                    for lag in MONITOR_LAGS_S:
+                        for back in range(n_sub):
+                            blend = weights[sampling, lag]
+                            score = scores.score(back, blend)
+                            h = _hypothesis((d, j), (m, back), sampling, lag, score, n_sub)
+                            scored.append((score, h, (d, j, m, velocity, back, blend)))
+    scored.sort(key=lambda r: r[0])
+    best_mean = next(r for r in scored if r[1].monitor_sampling == "mean")
+    if scored[0][1].monitor_sampling == "last" and scored[0][0] > LAST_SAMPLE_MARGIN * best_mean[0]:
+        scored.remove(best_mean)
+        scored.insert(0, best_mean)
+    d, j, m, velocity, back, blend = scored[0][2]
+    by_sample, torque = _by_sample(rec, means, documented, timing, (d, j, m), velocity)
+    best = (*blended_inputs(by_sample, back, blend), torque)
+    return [(score, h) for score, h, _ in scored], best
 
 
-def _score(inputs: tuple[np.ndarray, ...], torque: np.ndarray) -> float:
-    """The joints' mean linear-fit residual (:func:`_linear_residual`) of one reading."""
-    cols = [_regressors(tuple(x[:, i] for x in inputs)) for i in range(torque.shape[1])]
-    return float(np.mean([_linear_residual(a, torque[:, i]) for i, a in enumerate(cols)]))
+def _by_sample(
+    rec: Recording,
+    means: dict[str, np.ndarray],
+    documented: ServoGains,
+    timing: Timing,
+    delays: tuple[int, int, int],
+    velocity: str,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`reading_inputs` at a period's samples under delays (d, j, m); the torque.
+
+    The inputs stacked, (N, 4, rows, n), for :class:`~ffn.ident.readings.ReadingScores`.
+    """
+    d, j, m = delays
+    out = []
+    for sample in range(timing.substeps):
+        data = hypothesis_data(rec, means, documented, timing, (d, m), j, sample, velocity)
+        out.append(reading_inputs(data, timing.controller_period_s, timing.substeps, sample))
+    return np.array(out), data[4]
 
 
 def _hypothesis(
