@@ -156,7 +156,7 @@ def test_the_prefilter_takes_the_elastic_gears_ringing_out_of_the_gains():
     from ffn.sim.profiles import profile
 
     ur5, prof = ffn.load_robot("ur5"), profile("typical", 0)
-    kp_raw, kv_raw = _large_joint_gain_errors(ur5, prof, 0.0)
+    _, kv_raw = _large_joint_gain_errors(ur5, prof, 0.0)
     assert kv_raw.min() > 2e-3
     kp, kv = _large_joint_gain_errors(ur5, prof, 50.0)
     assert kv.max() < 0.75 * kv_raw.max() and kp.max() < 1e-3

@@ -126,10 +126,11 @@ def test_identification_finds_the_foreign_arm_s_friction(foreign_identification,
 def test_the_identified_law_follows_eq6_on_the_foreign_arm(foreign_identification, mk3s, cd):
     """Identified on the foreign arm alone, the default law follows eq. (6) there at cf = 1.
 
-    Measured (nrmse, (1, 0, 0) / (1, 0.5, 0)): 0.054 / 0.057 identified; with the arm's exact
-    friction 0.045 / 0.043, and 0.014 / 0.010 when its sign band is the estimate's 0.01 rad/s:
-    the sharper Coulomb transition costs 0.03, the Runge-Kutta plant and true-velocity servo
-    0.01. So issue 11's 0.05 is not met on this arm; the bound here is 0.1, a seventh of the
+    Measured (nrmse, (1, 0, 0) / (1, 0.5, 0)): 0.046 / 0.042 identified, the same with the
+    arm's exact friction, and 0.013 / 0.009 when its sign band is the estimate's 0.01 rad/s:
+    the sharper Coulomb transition costs 0.03. Before commissioning tried a period mean over
+    the velocities at the servo's samples (this arm's servo reads the true velocity) they
+    were 0.054 / 0.057, over issue 11's 0.05. The bound here is 0.1, a seventh of the
     literal law's 0.7 and a quarter of an unmodelled one-period delay's 0.40
     (docs/robustness.md), where an identification that missed the servo or the friction
     lands.
