@@ -699,6 +699,15 @@ def test_the_arms_own_trips_name_joint_value_and_limit():
 # -- clean exits --------------------------------------------------------------------------
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT to its default, which Python turns into Ctrl-C.
+
+    A process started with SIGINT ignored (a shell's background job, ``cmd &``) passes
+    that on to its children, and Python then leaves SIGINT ignored: the demo would run on.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_exits_130_with_one_line(tmp_path):
     proc = subprocess.Popen(
         [
@@ -716,6 +725,7 @@ def test_ctrl_c_exits_130_with_one_line(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
         env=os.environ | {"PYTHONUNBUFFERED": "1"},
+        preexec_fn=_default_sigint,
     )
     assert proc.stdout is not None
     first = proc.stdout.readline()  # the work has begun: identifying the arm
