@@ -9,16 +9,12 @@ import json
 import pytest
 
 from ffn.control.faithful import FaithfulLaw
-from ffn.demo import demo_push
 from ffn.errors import ConfigurationError, ParameterError
 from ffn.ident import commission
 from ffn.ident.model_file import load_model, save_model
-from ffn.metrics import nrmse
 from ffn.records import ArmModel
-from ffn.sim import run_ideal, true_estimates
-from ffn.sim.forces import Shifted
+from ffn.sim import true_estimates
 from ffn.sim.profiles import build_arm, profile
-from ffn.sim.run import run_on_arm
 from ffn.timing import Timing
 
 LAST = Timing(monitor_sampling="last")
@@ -44,21 +40,21 @@ def test_commissioning_finds_the_sample_a_reading_holds(mk3s, samples):
     assert model.monitor_delay_samples == samples % 4
 
 
-def test_the_law_follows_eq6_with_the_sample_it_is_told(mk3s):
+def test_the_law_follows_eq6_with_the_sample_it_is_told(mk3s, demo_push_nrmse):
     """The demo push at (1, 0.5, 0), each reading the sample half a period before the
     period's last: told that sample the law is as faithful as with no delay (0.0042
     measured; 0.0041 with no delay), told the last sample of the period or of the one
     before it is not (0.104, 0.105)."""
-    force = demo_push(mk3s)
-    ideal = run_ideal(mk3s, cf=1.0, cd=0.5, cg=0.0, duration_s=0.6, force=force)
-    errors = {}
-    for whole, part in ((0, 2), (0, 0), (1, 0)):
-        law = FaithfulLaw(
+    # fmt: off
+    laws = {
+        (whole, part): FaithfulLaw(
             mk3s.servo, true_estimates(mk3s), cf=1.0, cd=0.5, cg=0.0, timing=LAST,
             monitor_delay=whole, monitor_delay_samples=part,
-        )  # fmt: skip
-        arm = build_arm(mk3s, _last(2), force=Shifted(force, 0.2))
-        errors[(whole, part)] = nrmse(run_on_arm(arm, law, 0.6, preroll_s=0.2), ideal)
+        )
+        for whole, part in ((0, 2), (0, 0), (1, 0))
+    }
+    # fmt: on
+    errors = demo_push_nrmse(_last(2), laws)
     assert errors[(0, 2)] < 0.01, errors
     assert min(errors[(0, 0)], errors[(1, 0)]) > 10 * errors[(0, 2)], errors
 

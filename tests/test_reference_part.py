@@ -10,17 +10,13 @@ import numpy as np
 import pytest
 
 from ffn.control.faithful import FaithfulLaw
-from ffn.demo import demo_push
 from ffn.errors import ConfigurationError, ParameterError
 from ffn.ident import commission
 from ffn.ident.delay_fit import WINDOW_PERIODS, fit_reference_delay, step_responses
 from ffn.ident.model_file import load_model, save_model
-from ffn.metrics import nrmse
 from ffn.records import ArmModel
-from ffn.sim import run_ideal, true_estimates
-from ffn.sim.forces import Shifted
+from ffn.sim import true_estimates
 from ffn.sim.profiles import build_arm, profile
-from ffn.sim.run import run_on_arm
 from ffn.timing import Timing
 
 
@@ -64,21 +60,20 @@ def test_a_step_response_starts_when_the_step_arrives(mk3s):
 
 
 @pytest.mark.parametrize("filter_s", [0.0, 5e-4])
-def test_the_law_follows_eq6_across_half_a_period(mk3s, filter_s):
+def test_the_law_follows_eq6_across_half_a_period(mk3s, filter_s, demo_push_nrmse):
     """The demo push at (1, 0.5, 0), the reference half a period late: told the delay to the
     sample the law is as faithful as across a whole period (0.0067-0.0069 measured; 0.0069
     with one whole period), rounded to a whole period either way it is not (0.17, 0.27)."""
-    prof = _matched(0.5, velocity_filter_s=filter_s)
-    force = demo_push(mk3s)
-    ideal = run_ideal(mk3s, cf=1.0, cd=0.5, cg=0.0, duration_s=0.6, force=force)
-    errors = {}
-    for d, m in ((0, 2), (0, 0), (1, 0)):
-        law = FaithfulLaw(
+    # fmt: off
+    laws = {
+        (d, m): FaithfulLaw(
             mk3s.servo, true_estimates(mk3s), cf=1.0, cd=0.5, cg=0.0, reference_delay=d,
             reference_delay_samples=m, velocity_filter_s=filter_s,
-        )  # fmt: skip
-        real = run_on_arm(build_arm(mk3s, prof, force=Shifted(force, 0.2)), law, 0.6, preroll_s=0.2)
-        errors[(d, m)] = nrmse(real, ideal)
+        )
+        for d, m in ((0, 2), (0, 0), (1, 0))
+    }
+    # fmt: on
+    errors = demo_push_nrmse(_matched(0.5, velocity_filter_s=filter_s), laws)
     assert errors[(0, 2)] < 0.01, errors
     assert min(errors[(0, 0)], errors[(1, 0)]) > 10 * errors[(0, 2)], errors
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from itertools import product
 
 import numpy as np
 import scipy.optimize
@@ -338,26 +339,25 @@ def rank(
     delays = [(d, 0) for d in range(MAX_REFERENCE_DELAY + 1)] if reference is None else [reference]
     n_sub = timing.substeps
     # a mean over the backward differences or over the velocities at the samples (a servo
-    # that reads the joint's velocity), one sample at its own velocity
-    readings = [("mean", "v"), ("mean", "v_one"), ("last", "v_one")]
+    # that reads the joint's velocity), one sample at its own velocity; a filtered velocity
+    # is the same at the samples either way (ffn.ident.servo_samples.filtered_means)
+    samplings = {"v": ("mean",), "v_one": ("mean", "last")}
+    if means["v_one"] is means["v"]:
+        samplings = {"v": ("mean", "last")}
     weights = {
         (sampling, lag): window_weights(sampling, lag, timing)
         for sampling in ("mean", "last")
         for lag in MONITOR_LAGS_S
     }
     reach = n_sub - 1 + max(len(w) for w in weights.values())
-    for d, j in delays:
-        for m in MONITOR_DELAYS:
-            for velocity in ("v", "v_one"):
-                by_sample, torque = _by_sample(rec, means, documented, timing, (d, j, m), velocity)
-                scores = ReadingScores(by_sample, torque, reach)
-                for sampling in [r for r, v in readings if v == velocity]:
-                    for lag in MONITOR_LAGS_S:
-                        for back in range(n_sub):
-                            blend = weights[sampling, lag]
-                            score = scores.score(back, blend)
-                            h = _hypothesis((d, j), (m, back), sampling, lag, score, n_sub)
-                            scored.append((score, h, (d, j, m, velocity, back, blend)))
+    for (d, j), m, (velocity, readings) in product(delays, MONITOR_DELAYS, samplings.items()):
+        by_sample, torque = _by_sample(rec, means, documented, timing, (d, j, m), velocity)
+        scores = ReadingScores(by_sample, torque, reach)
+        for sampling, lag, back in product(readings, MONITOR_LAGS_S, range(n_sub)):
+            blend = weights[sampling, lag]
+            score = scores.score(back, blend)
+            h = _hypothesis((d, j), (m, back), sampling, lag, score, n_sub)
+            scored.append((score, h, (d, j, m, velocity, back, blend)))
     scored.sort(key=lambda r: r[0])
     best_mean = next(r for r in scored if r[1].monitor_sampling == "mean")
     if scored[0][1].monitor_sampling == "last" and scored[0][0] > LAST_SAMPLE_MARGIN * best_mean[0]:

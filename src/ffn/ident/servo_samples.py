@@ -126,10 +126,11 @@ def filtered_means(rec: Recording, timing: Timing, tau: float) -> dict[str, np.n
     periods = q.shape[0] // n_sub
     shape = (periods, n_sub, q.shape[1])
     qs, fs = q[: periods * n_sub].reshape(shape), f_used[: periods * n_sub].reshape(shape)
+    v = fs.transpose(1, 0, 2)  # the filtered velocity: one reading over samples or alone
     return {
         "mean_q": qs.mean(axis=1),
         "mean_v": fs.mean(axis=1),
         "q": qs.transpose(1, 0, 2),
-        "v": fs.transpose(1, 0, 2),
-        "v_one": fs.transpose(1, 0, 2),
+        "v": v,
+        "v_one": v,
     }
