@@ -411,6 +411,26 @@ def test_named_profiles_run_noise_seeds_when_asked():
     assert {t.draw_seed for t in bench.plan(**kw)} == {None}
 
 
+def test_the_runs_of_one_commissioned_arm_go_to_one_worker_together():
+    """Off matched a draw's runs share one commissioning: batched when there are enough arms."""
+    from ffn.bench.runner import _batches
+
+    kw = {"robots": ["mk3s", "kr6r900"], "laws": [DEFAULT_LAW], "scenarios": ["tip-push"]}
+    tasks = bench.plan(servo_profile="random", draws=4, **kw)
+    batches = _batches(tasks, jobs=2)
+    assert len(batches) == 8  # 2 robots x 4 draws
+    flat = [t for b in batches for t in b]
+    assert len(flat) == len(tasks) and set(flat) == set(tasks)
+    assert {len(b) for b in batches} == {len(PAPER_CASES)}
+    for batch in batches:
+        assert len({(t.robot.name, t.draw_seed) for t in batch}) == 1
+    # fewer arms than two per worker: one run per batch, so that every worker has work
+    assert _batches(tasks, jobs=5) == [(t,) for t in tasks]
+    # matched runs share no commissioning: one run per batch
+    matched = bench.plan(**kw)
+    assert _batches(matched, jobs=1) == [(t,) for t in matched]
+
+
 def test_a_noise_seed_changes_a_typical_run_and_seed_0_is_the_profile_as_it_is():
     """The bench's typical row is noise seed 0; another seed is another noise record."""
     from ffn.bench.runs import run_one

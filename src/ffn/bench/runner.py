@@ -23,8 +23,9 @@ from ffn.bench.records import (
     Scenario,
     SuiteResult,
     Task,
+    Trace,
 )
-from ffn.bench.runs import identify_one, run_one
+from ffn.bench.runs import identify_one, run_batch
 from ffn.bench.suite import suite_robots
 from ffn.errors import ConfigurationError, ParameterError
 from ffn.progress import ProgressBar
@@ -96,7 +97,12 @@ def run_suite(
             tasks, stack, model_dir, executor, progress, estimates, servo_profile
         )
         with ProgressBar("bench", len(tasks), enabled=progress) as bar:
-            results = executor.map(run_one, tasks, lambda r: bar.advance(_label(r[0])))
+            batches = executor.map(
+                run_batch,
+                _batches(tasks, executor.jobs),
+                partial(_advance, bar),
+            )
+    results = [result for batch in batches for result in batch]
     rows = tuple(in_registry_order(row for row, _ in results))
     traces = {row.key: trace for row, trace in results if trace is not None}
     laws_run = tuple(dict.fromkeys(t.law for t in tasks))
@@ -105,6 +111,26 @@ def run_suite(
     load_end = _load()
     load = None if load_start is None or load_end is None else (load_start, load_end)
     return SuiteResult(rows, fig, wall, executor.jobs, quick, laws_run, traces, load, estimates)
+
+
+def _batches(tasks: list[Task], jobs: int) -> list[tuple[Task, ...]]:
+    """The tasks in the batches an executor hands out: the runs of one arm together.
+
+    Off ``matched`` a run's law is built on what commissioning measured on its arm (the
+    robot, profile and draw), cached per worker process (:mod:`ffn.bench.profile_runs`).
+    Handed out one by one, the runs of one arm go to several workers, and each of them
+    commissions it again. With at least two arms per worker, each arm's runs go to one
+    worker as a batch; with fewer (a named profile on a robot or two) they go one by one,
+    so that every worker has work.
+    """
+    groups: dict[object, list[Task]] = {}
+    for i, task in enumerate(tasks):
+        shared = task.servo_profile != "matched"
+        key = (task.robot.name, task.servo_profile, task.draw_seed) if shared else i
+        groups.setdefault(key, []).append(task)
+    if len(groups) < 2 * jobs:
+        return [(task,) for task in tasks]
+    return [tuple(group) for group in groups.values()]
 
 
 def _prepare_models(
@@ -166,6 +192,11 @@ def _figures(laws: tuple[str, ...]) -> Figures:
     if not six:
         raise ConfigurationError("the suite registry names no six_axis robot for figures")
     return measure_figures(six[0].name, laws)
+
+
+def _advance(bar: ProgressBar, done: list[tuple[Row, Trace | None]]) -> None:
+    for row, _ in done:
+        bar.advance(_label(row))
 
 
 def _label(row: Row) -> str:

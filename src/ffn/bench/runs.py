@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
 
@@ -37,6 +38,7 @@ __all__ = [
     "REST_WINDOW_S",
     "STILL_TIP_MM",
     "identify_one",
+    "run_batch",
     "run_one",
 ]
 
@@ -77,6 +79,11 @@ def run_one(task: Task) -> tuple[Row, Trace | None]:
     timing = replay_step_us(robot, task.law, task.cf, task.cd, task.cg, real, est)
     row = _row(task, robot, force, real, ideal, (wall, cpu), timing)
     return row, (_trace(real, ideal) if task.keep_traces else None)
+
+
+def run_batch(tasks: Sequence[Task]) -> list[tuple[Row, Trace | None]]:
+    """:func:`run_one` on each task in turn, in one process: they share its caches."""
+    return [run_one(task) for task in tasks]
 
 
 def _row(
