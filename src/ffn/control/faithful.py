@@ -48,6 +48,7 @@ import pinocchio as pin
 from ffn._validate import scalar, vector, whole
 from ffn.control import filtered, fused, kernels, servo_model
 from ffn.control.filtered import FilteredModel
+from ffn.control.inertia_bound import identified_bound
 from ffn.control.law import LawBase, Needs
 from ffn.control.reading import monitor_reading
 from ffn.control.servo_model import (
@@ -120,7 +121,10 @@ class FaithfulLaw(LawBase):
         velocity_filter_s: the drive's velocity filter [s] (commissioned; 0: the servo
             reads the backward difference of its positions, and dq is the velocity).
         max_force_gain: bound on the model-free external-torque gain 1/cf - 1
-            (:data:`MAX_MODEL_FREE_FORCE_GAIN`).
+            (:data:`MAX_MODEL_FREE_FORCE_GAIN`; :meth:`from_arm_model` lowers it where the
+            arm's inertia was identified, ffn.control.inertia_bound).
+        bound_note: where ``max_force_gain`` comes from, for the cf_realised warning
+            (:attr:`~ffn.control.law.LawBase.bound_note`; empty: the constant or as given).
         bias_gain: the realisation-error correction per period (:data:`BIAS_GAIN`).
         monitor_time_constant_s: how slowly the monitor re-anchors the integral state [s]
             (:data:`MONITOR_TIME_CONSTANT_S`), one value or one per joint.
@@ -167,6 +171,7 @@ class FaithfulLaw(LawBase):
         monitor_delay_samples: int = 0,
         velocity_filter_s: float = 0.0,
         max_force_gain: float = MAX_MODEL_FREE_FORCE_GAIN,
+        bound_note: str = "",
         bias_gain: float = BIAS_GAIN,
         monitor_time_constant_s: npt.ArrayLike = MONITOR_TIME_CONSTANT_S,
         average_start: bool = False,
@@ -209,7 +214,7 @@ class FaithfulLaw(LawBase):
         self._inv_1_w_r = 1.0 / (1.0 + self._w[3])
         self._steps = self.timing.substeps
         self._hermite = hermite_means(self._steps, self.period_s)
-        self._set_force_gain()
+        self._set_force_gain(bound_note)
         self._k = servo.ktau * servo.kv
         self._dt_ti = self.servo_period_s / servo.ti
         self._inv_w_e = 1.0 / self._w[0]
@@ -246,8 +251,11 @@ class FaithfulLaw(LawBase):
         self._flat_regressor = self.n == 1
         self._plain_friction = type(self.friction) is FrictionModel  # the kernels' eq. (3)
 
-    def _set_force_gain(self) -> None:
+    def _set_force_gain(self, note: str) -> None:
         """The gain 1/cf - 1 on the external-torque estimate: bounded without a model."""
+        if not isinstance(note, str):
+            raise ParameterError(f"bound_note must be a str, got {note!r:.80}")
+        self.bound_note = note
         model = self._inertia_model()
         self.model_based = model is not None
         force_gain = 1.0 / self.cf - 1.0
@@ -273,7 +281,7 @@ class FaithfulLaw(LawBase):
     ) -> FaithfulLaw:
         """The law on what identification measured, with its delays predicted over.
 
-        A monitor that commissioning found noisy is averaged from the start (``average_start``).
+        Noisy monitor: averaged from the start; identified inertia: the gain's bound.
         """
         noisy = model.noise_sigma is not None and bool(np.any(model.noise_sigma > 0))
         measured: dict[str, Any] = {
@@ -282,6 +290,8 @@ class FaithfulLaw(LawBase):
             "monitor_delay_samples": model.monitor_delay_samples,
             "velocity_filter_s": model.velocity_filter_s,
         }
+        free = cls.needs == "documentation" and "max_force_gain" not in tuning
+        bound = identified_bound(model, cf, MAX_MODEL_FREE_FORCE_GAIN) if free else {}
         return cls(
             model.servo,
             model.estimates,
@@ -292,7 +302,7 @@ class FaithfulLaw(LawBase):
             reference_delay=model.reference_delay,
             reference_delay_samples=model.reference_delay_samples,
             monitor_delay=model.monitor_delay,
-            **(measured | tuning),
+            **(measured | bound | tuning),
         )
 
     def _inertia_model(self) -> pin.Model | None:

@@ -131,6 +131,9 @@ class LawBase:
     name: ClassVar[str] = ""
     description: ClassVar[str] = ""
     needs: ClassVar[Needs] = "documentation"
+    #: Why a bound of the law acts where the law was told (a sentence the cf_realised
+    #: warning adds, e.g. the identified inertia, ffn.control.inertia_bound); empty: no note.
+    bound_note: str = ""
     #: Whether :meth:`_step` tests its inputs and its result itself, to save the base's
     #: compiled call: ``inputs_within`` (and :meth:`_refuse` if it fails) before any state
     #: changes, and :meth:`_non_finite_command` for a result whose sum of squares is not
@@ -190,6 +193,8 @@ class LawBase:
                 f"law {self.name!r}: cf = {self.cf:g} is below the lowest cf it realises; "
                 f"it runs with cf_realised = {realised:.4g}"
             )
+            if self.bound_note:
+                text += f" ({self.bound_note})"
         else:
             text = f"law {self.name!r} realises cf_realised = {realised:.4g}, not cf = {self.cf:g}"
         warnings.warn(text, FfnWarning, stacklevel=3)

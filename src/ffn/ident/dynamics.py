@@ -31,6 +31,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ffn._validate import frozen
 from ffn.ident.commission import CommissionConfig, Commissioning, commission
 from ffn.ident.consistency import (
     ConsistentFit,
@@ -219,7 +220,7 @@ class DynamicIdentification:
         ``base`` (e.g. section 2.4's ``Identification.arm_model()``) keeps its servo and
         estimates; otherwise the commissioned servo and :meth:`estimates`.
         """
-        dyn = self.dynamics()
+        dyn = replace(self.dynamics(), home=frozen(robot.home))  # the motions' centre
         if base is not None:
             return replace(base, dynamics=dyn)
         c = self.commissioning

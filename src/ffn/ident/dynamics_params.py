@@ -46,6 +46,8 @@ class IdentifiedDynamics:
         heldout_torque_error_pct: the held-out torque prediction error, % of the torque
             range (:class:`~ffn.ident.dynamics.DynamicIdentification`), or NaN.
         condition_number: of the weighted regressor of the fit data, or NaN.
+        home: the posture the identification's motions were centred on (the robot's
+            home) [rad], or None; a model file takes it from the robot it is read for.
 
     """
 
@@ -58,6 +60,7 @@ class IdentifiedDynamics:
     method: str = "identified"
     heldout_torque_error_pct: float = math.nan
     condition_number: float = math.nan
+    home: np.ndarray | None = None
 
     @classmethod
     def create(

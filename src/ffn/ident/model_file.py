@@ -14,6 +14,7 @@ checked for its type and size, so that a damaged file is a
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -22,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ffn._validate import frozen
 from ffn.control.servo_model import MAX_DELAY_PERIODS
 from ffn.errors import ConfigurationError, FfnError, FileError, ParameterError
 from ffn.files import atomic_write_text
@@ -189,7 +191,8 @@ def _dynamics(doc: dict[str, Any], p: Path, robot: Robot) -> IdentifiedDynamics 
     """The identified dynamics section (None where a file has none: older files load)."""
     if doc.get("dynamics") is None:
         return None
-    return IdentifiedDynamics.from_doc(doc["dynamics"], robot.model, p)
+    found = IdentifiedDynamics.from_doc(doc["dynamics"], robot.model, p)
+    return dataclasses.replace(found, home=frozen(robot.home))  # its motions' centre
 
 
 def _filter(servo: dict[str, Any], p: Path) -> float:
