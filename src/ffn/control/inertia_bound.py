@@ -46,10 +46,10 @@ __all__ = [
 ]
 
 #: The least share of cf_r's inertia the direction Ktau overestimates most keeps. Chosen:
-#: one half, so that no direction is more than twice as light as asked; on 12 random KR 6
-#: draws a bound from the true H by this rule took the tip push at cf = 0.5 from nrmse
-#: 0.9-7.7 (bound 0.9) to 0.35-0.52 and one 1.22 (docs/faithful.md, "A bound from the
-#: identified inertia").
+#: one half, so that no direction is more than twice as light as asked (the only value
+#: tried); on random KR 6 draws 0-11 the bound from the identified H takes the tip push at
+#: cf = 0.5 from nrmse 0.91-7.7 (the constant bound) to 0.37-0.51 (docs/faithful.md, "A
+#: bound from the identified inertia").
 INERTIA_FLOOR = 0.5
 #: Half-width [rad] of the box of postures around home over which the largest ratio is
 #: taken. Chosen: 0.5 rad, the reach of the suite's pushes (their joints travel up to about
@@ -85,12 +85,12 @@ def largest_inertia_ratio(
         )
     data = model.createData()
     lower, upper = model.lowerPositionLimit, model.upperPositionLimit
-    offsets = np.random.default_rng(seed).uniform(-span_rad, span_rad, (samples, model.nq))
+    offsets = np.random.default_rng(seed).uniform(-span_rad, span_rad, (samples, model.nv))
     offsets[0] = 0.0
     root = np.sqrt(k)
     largest = 0.0
-    for offset in offsets:
-        q = np.clip(q0 + offset, lower, upper)
+    for offset in offsets:  # a joint of unbounded range (cos, sin) is not clipped
+        q = np.clip(pin.integrate(model, q0, offset), lower, upper)
         h = pin.crba(model, data, q)
         h = np.triu(h) + np.triu(h, 1).T
         inv = np.linalg.inv(h)
