@@ -24,7 +24,6 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from ffn.bench.plan import plan
 from ffn.bench.profile_runs import commissioned_model, run_law_on
@@ -32,6 +31,7 @@ from ffn.bench.suite import robot_model
 from ffn.control import from_identification
 from ffn.control.inertia_bound import largest_inertia_ratio
 from ffn.ident import identify_dynamics
+from ffn.ident.dynamics_params import IdentifiedDynamics
 from ffn.metrics import nrmse
 from ffn.sim.profiles import build_arm, profile
 from ffn.sim.truth import dynamic_parameters
@@ -57,12 +57,9 @@ def one(item: tuple[str, int, float]) -> dict[str, Any]:
     force = task.scenario.force.build(robot, task.robot)
     model = commissioned_model(robot, prof)
     dynamics = identify_dynamics(robot, build_arm(robot, prof)).arm_model(robot).dynamics
-    truth = pin.Model(robot.model)
     scale = 1.0 / (1.0 + prof.ktau_error)  # a true torque as the monitor reports it
     params = np.concatenate([dynamic_parameters(robot), robot.model.armature]) * scale
-    for j in range(1, truth.njoints):
-        truth.inertias[j] = pin.Inertia.FromDynamicParameters(params[10 * j - 10 : 10 * j])
-    truth.armature = params[10 * (truth.njoints - 1) :]
+    truth = IdentifiedDynamics.create(robot.model, params, (), [], [], []).model
     row: dict[str, Any] = {"robot": robot_name, "seed": seed, "cf": cf}
     row["ratio_true"] = largest_inertia_ratio(truth, robot.servo.ktau, robot.home)
     row["ratio_identified"] = largest_inertia_ratio(dynamics.model, robot.servo.ktau, robot.home)

@@ -19,7 +19,7 @@ from ffn.control.faithful import MAX_MODEL_FREE_FORCE_GAIN, MODEL_FREE_MIN_CF
 from ffn.control.inertia_bound import (
     INERTIA_FLOOR,
     force_gain_for_ratio,
-    identified_force_gain,
+    identified_bound,
     largest_inertia_ratio,
 )
 from ffn.errors import ConfigurationError, FfnWarning, ParameterError
@@ -67,13 +67,14 @@ def test_the_bound_keeps_the_floor_of_the_inertia_cf_realised_gives(ratio):
     assert force_gain_for_ratio(ratio, ceiling=0.1) == 0.1
 
 
-def test_no_bound_where_ktau_does_not_overestimate_and_bad_input_is_refused():
+def test_no_bound_where_ktau_does_not_overestimate_and_bad_input_is_refused(mk3s):
     assert force_gain_for_ratio(1.0, ceiling=0.9) == 0.9
     assert force_gain_for_ratio(0.7, ceiling=0.9) == 0.9
     with pytest.raises(ConfigurationError, match="floor"):
         force_gain_for_ratio(2.0, ceiling=0.9, floor=1.0)
     with pytest.raises(ConfigurationError, match="home"):
-        identified_force_gain(object(), [1.0], 0.9)
+        arm = ArmModel(mk3s.servo, Timing(), true_estimates(mk3s), dynamics=object())
+        identified_bound(arm, 0.5, 0.9)
 
 
 def test_a_bound_note_that_is_not_text_is_refused(mk3s):

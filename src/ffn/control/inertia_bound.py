@@ -11,7 +11,7 @@ is negative: it runs away. The KR 6's coupled A2 / A3 pair has lambda 1.93 at ho
 0.085 of H at home, a sixth of what cf_r asks for, and none at lambda = 2.11.
 
 A model-free law cannot know lambda. Where the arm's inertia has been identified from the arm
-itself (:func:`ffn.ident.identify_dynamics`), :func:`identified_force_gain` bounds k so that
+itself (:func:`ffn.ident.identify_dynamics`), :func:`identified_bound` bounds k so that
 the direction Ktau overestimates most keeps at least :data:`INERTIA_FLOOR` of the inertia
 cf_r gives where Ktau is right, over the postures within :data:`POSTURE_SPAN_RAD` of the
 identification's home:
@@ -41,7 +41,6 @@ __all__ = [
     "POSTURE_SPAN_RAD",
     "force_gain_for_ratio",
     "identified_bound",
-    "identified_force_gain",
     "largest_inertia_ratio",
 ]
 
@@ -108,34 +107,26 @@ def force_gain_for_ratio(ratio: float, ceiling: float, floor: float = INERTIA_FL
     return min(ceiling, (1.0 - floor) / (ratio - 1.0))
 
 
-def identified_force_gain(dynamics: Any, ktau: npt.ArrayLike, ceiling: float) -> tuple[float, str]:
-    """The bound on k from identified dynamics, and a sentence saying where it came from.
+def identified_bound(model: ArmModel, cf: float, ceiling: float) -> dict[str, Any]:
+    """A model-free law's ``max_force_gain`` and ``bound_note`` on ``model``, where it has any.
 
-    ``dynamics``: an :class:`~ffn.ident.dynamics_params.IdentifiedDynamics` with a ``home``
-    (the posture its motions were centred on).
+    Empty unless the arm model carries identified dynamics
+    (:class:`~ffn.ident.dynamics_params.IdentifiedDynamics`, with the ``home`` its motions
+    were centred on) and cf < 1 (a gain to bound).
     """
+    dynamics = model.dynamics
+    if dynamics is None or 1.0 / scalar("cf", cf, positive=True) - 1.0 <= 0.0:
+        return {}
     home = getattr(dynamics, "home", None)
-    model = getattr(dynamics, "model", None)
-    if home is None or not isinstance(model, pin.Model):
+    inertias = getattr(dynamics, "model", None)
+    if home is None or not isinstance(inertias, pin.Model):
         raise ConfigurationError(
             f"a force-gain bound needs identified dynamics with a model and a home, got "
             f"{dynamics!r:.80}"
         )
-    ratio = largest_inertia_ratio(model, ktau, home)
-    gain = force_gain_for_ratio(ratio, ceiling)
-    source = (
+    ratio = largest_inertia_ratio(inertias, model.servo.ktau, home)
+    note = (
         f"identified inertia: largest lambda(Ktau H^-1) {ratio:.3g} within "
         f"{POSTURE_SPAN_RAD:g} rad of home, keeping {INERTIA_FLOOR:g} of cf_realised's inertia"
     )
-    return gain, source
-
-
-def identified_bound(model: ArmModel, cf: float, ceiling: float) -> dict[str, Any]:
-    """A model-free law's ``max_force_gain`` and ``bound_note`` on ``model``, where it has any.
-
-    Empty unless the arm model carries identified dynamics and cf < 1 (a gain to bound).
-    """
-    if model.dynamics is None or 1.0 / scalar("cf", cf, positive=True) - 1.0 <= 0.0:
-        return {}
-    gain, note = identified_force_gain(model.dynamics, model.servo.ktau, ceiling)
-    return {"max_force_gain": gain, "bound_note": note}
+    return {"max_force_gain": force_gain_for_ratio(ratio, ceiling), "bound_note": note}
