@@ -445,3 +445,23 @@ def test_a_noise_seed_changes_a_typical_run_and_seed_0_is_the_profile_as_it_is()
     assert [r.draw_seed for r in rows] == [None, 0, 1]
     assert rows[0].nrmse == rows[1].nrmse
     assert rows[1].nrmse != rows[2].nrmse
+
+
+def test_the_profile_table_gives_the_spread_and_the_cf_the_laws_realised():
+    """Per case: stable share, nrmse percentiles (a trip counts as infinite) and cf_realised."""
+    from ffn.bench.report import profile_lines
+
+    kw = {"servo_profile": "random", "cf": 0.5}
+    rows = [
+        _row(draw_seed=0, nrmse=0.4, cf_realised=0.745, **kw),
+        _row(draw_seed=1, nrmse=0.5, cf_realised=0.727, **kw),
+        _row(draw_seed=2, nrmse=None, stable=False, cf_realised=0.7, **kw),
+        _row(draw_seed=0, nrmse=0.1, cf_realised=1.0, servo_profile="random"),
+    ]
+    header, rule, light, heavy = profile_lines(rows)
+    assert header.split("|")[-2].strip() == "cf_realised"
+    assert rule.count("|") == header.count("|")
+    assert light == (
+        "| mk3s | paper | random | (0.5, 0, 0) | 3 | 67% | 0.5 | inf | inf | 0.7-0.745 |"
+    )
+    assert heavy.endswith("| 1 | 100% | 0.1 | 0.1 | 0.1 | 1 |")

@@ -58,11 +58,13 @@ def test_regressor_friction_and_offset_columns(mk3s):
     assert rows[0, -2] == 1.0 and rows[1, -1] == 1.0  # the offset columns
 
 
-@pytest.mark.parametrize("name", ["mk3s", "kr6r900"])
+@pytest.mark.parametrize("name", ["mk3s", "kr6r900", "talos_arm"])
 def test_planned_motion_respects_limits_and_the_floor(name):
+    """The TALOS arm hangs below its base (a shoulder) and has no floor within reach."""
     robot = ffn.load_robot(name)
     cfg = DynamicsConfig()
     center, bounds = bounds_for(robot, cfg)
+    assert bounds.floor_m == (cfg.floor_margin_m if name != "talos_arm" else -np.inf)
     reg = DynamicRegressor.from_model(robot.model)
     plan = plan_excitation(
         reg, center, bounds, harmonics=5, frequency_hz=0.1, samples=30,

@@ -108,6 +108,7 @@ def test_the_law_takes_its_bound_from_identified_dynamics_and_says_so(kr6, mk3s,
     with pytest.warns(FfnWarning, match="cf_realised"):
         light = from_identification(mk, cf=0.5, cd=0.0, cg=0.0)
     assert light.cf_realised == pytest.approx(MODEL_FREE_MIN_CF)
+    assert light.bound_note.startswith("the constant bound 0.9; the identified inertia allows")
     # a model file read for the robot gives its dynamics the robot's home
     loaded = load_model(save_model(tmp_path / "kr6.json", kr6, with_dynamics), kr6)
     assert np.array_equal(loaded.dynamics.home, kr6.home)
@@ -140,3 +141,54 @@ def test_a_random_kr6_draw_at_half_the_inertia_follows_eq6_with_the_bound(kr6):
             errors[name] = nrmse(real, ideal)
     assert errors["constant"] > 1.5  # the coupled A2 / A3 direction, far lighter than asked
     assert errors["identified"] < 0.6
+
+
+def test_the_bench_identifies_the_inertia_where_a_model_free_law_is_asked_below_cf_1(
+    kr6, monkeypatch
+):
+    """ffn bench off matched: a cf < 1 row's law carries the arm's identified inertia.
+
+    Random draw 0, tip push: the row's cf_realised is the bounded law's (0.745 measured, the
+    constant bound's 0.526 without it) and its nrmse 0.41 (2.02 without). A cf = 1 row
+    identifies nothing more than the commissioning.
+    """
+    from ffn.bench import profile_runs
+    from ffn.bench.runs import run_one
+
+    tasks = bench.plan(
+        robots=["kr6r900"], laws=["faithful"], scenarios=["tip-push"],
+        servo_profile="random", draws=1, seed=0,
+    )  # fmt: skip
+    light = next(t for t in tasks if (t.cf, t.cd) == (0.5, 0.0))
+    heavy = next(t for t in tasks if (t.cf, t.cd) == (1.0, 0.0))
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        row = run_one(light)[0]
+        assert row.stable and row.draw_seed == 0
+        assert 0.65 < row.cf_realised < 0.85
+        assert row.nrmse < 0.6
+        # the row says cf_realised; the law's warning, different per draw, is not repeated
+        assert not [w for w in seen if "lowest cf it realises" in str(w.message)]
+
+        def refuse(*args, **kwargs):
+            raise AssertionError("a cf = 1 row identified the inertia")
+
+        monkeypatch.setattr(profile_runs, "identify_dynamics", refuse)
+        row = run_one(heavy)[0]
+    assert row.stable and row.cf_realised == 1.0
+
+
+def test_an_arm_whose_inertia_cannot_be_identified_keeps_the_constant_bound(monkeypatch):
+    """The bench says why and builds the law on commissioning alone, as on a real arm."""
+    from ffn.bench import profile_runs
+
+    def fail(*args, **kwargs):
+        raise ConfigurationError("no excitation motion clears the floor")
+
+    monkeypatch.setattr(profile_runs, "identify_dynamics", fail)
+    profile_runs._with_inertia.cache_clear()
+    with pytest.warns(FfnWarning, match=r"mk3s: inertia not identified \(no excitation.*constant"):
+        model = profile_runs._with_inertia("mk3s", "random", 3, False)
+    profile_runs._with_inertia.cache_clear()
+    assert model.dynamics is None
+    assert model == profile_runs._commissioned("mk3s", "random", 3)

@@ -1,5 +1,7 @@
 """The registry, the loaders and the MK3S's reconciliation with the paper's numbers."""
 
+import re
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -93,3 +95,23 @@ def test_mk3s_reproduces_the_papers_numbers_in_monitor_units(mk3s):
     np.testing.assert_allclose(mk3s.friction.viscous / s, [0.345, 0.141], rtol=1e-12)
     np.testing.assert_allclose(mk3s.friction.coulomb / s, [0.0046, 0.0193], rtol=1e-12)
     np.testing.assert_allclose(mk3s.offset / s, [0.0012, 0.0317], rtol=1e-12)
+
+
+def test_a_robot_file_says_where_its_floor_is_and_a_bad_floor_is_refused(tmp_path, monkeypatch):
+    """[model] floor_z_m: 0 by default (the arm stands on it), "none" for an arm without one."""
+    assert ffn.load_robot("kr6r900").floor_z_m == 0.0
+    assert ffn.load_robot("talos_arm").floor_z_m is None  # on a humanoid's shoulder
+    text = (ffn.robot.registry_path() / "mk3s" / "robot.toml").read_text()
+    urdf = ffn.robot.registry_path() / "mk3s" / "mk3s.urdf"
+    text = text.replace("[model]\n", "[model]\nfloor_z_m = FLOOR\n", 1)
+    text = re.sub(r"(?m)^urdf = .*$", f'urdf = "{urdf}"', text)
+    text = re.sub(r"(?m)^name = .*$", 'name = "arm"', text)
+    monkeypatch.setenv("FFN_ROBOTS_PATH", str(tmp_path))
+    (tmp_path / "arm").mkdir()
+    for value, expected in (("-0.4", -0.4), ('"none"', None)):
+        (tmp_path / "arm" / "robot.toml").write_text(text.replace("FLOOR", value))
+        assert ffn.load_robot("arm").floor_z_m == expected
+    for value in ("nan", '"below"', "true"):
+        (tmp_path / "arm" / "robot.toml").write_text(text.replace("FLOOR", value))
+        with pytest.raises(ConfigurationError, match=r"floor_z_m = .*a finite height"):
+            ffn.load_robot("arm")

@@ -7,6 +7,7 @@ its source; the other two get generic defaults, documented in :func:`generic_def
 
 from __future__ import annotations
 
+import math
 import os
 import tomllib
 from dataclasses import dataclass
@@ -54,6 +55,9 @@ class Robot:
         demo_push_n: peak of the demo's tip push [N] (section 3.3 uses about 100 N).
         gravity_assume_zero: base gravity parameters that the arm's design makes zero
             (left out of C(q); see :class:`ffn.models.GravityRegressor`).
+        floor_z_m: the floor's height in the base frame [m] (0: the arm stands on it); None
+            when no floor is within the arm's reach (an arm on a humanoid's shoulder). The
+            dynamic identification's motions keep clear of it.
 
     """
 
@@ -70,6 +74,7 @@ class Robot:
     urdf_path: Path | None = None
     demo_push_n: float = 100.0
     gravity_assume_zero: tuple[str, ...] = ()
+    floor_z_m: float | None = 0.0
 
     def gravity_regressor(self) -> GravityRegressor:
         """The base gravity regressor C(q) of eq. (10), from the kinematics only."""
@@ -379,6 +384,7 @@ def _load_registry(path: Path) -> Robot:
         urdf_path=urdf_path,
         demo_push_n=float(doc.get("demo", {}).get("push_peak_n", 100.0)),
         gravity_assume_zero=_assume_zero(doc, path),
+        floor_z_m=_floor(mdl, path),
     )
 
 
@@ -401,6 +407,19 @@ def _integral_times(
         except ParameterError:
             ti[j] = integral_time_for_time_constant(kp[j], kv[j], wanted[j])
     return ti, frozen(slow_time_constant(kp, kv, ti, damping))
+
+
+def _floor(mdl: dict[str, Any], path: Path) -> float | None:
+    """``[model] floor_z_m``: a height [m], or "none" (no floor within reach); default 0."""
+    value = mdl.get("floor_z_m", 0.0)
+    if value == "none":
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ConfigurationError(
+            f'{path}: [model] floor_z_m = {value!r}: a finite height [m] or "none" '
+            "(no floor within the arm's reach)"
+        )
+    return float(value)
 
 
 def _assume_zero(doc: dict[str, Any], path: Path) -> tuple[str, ...]:

@@ -7,7 +7,11 @@ gains, delays, monitor sampling and mix, velocity filter, noise), as it would on
 the estimates are the profile's own friction and gravity as its monitor reports them
 (:func:`ffn.sim.profiles.profile_estimates`: what a perfect identification would find; the
 robot file's on ``matched``), or with ``--estimates identified`` commissioning and section
-2.4 together on the profile's arm (ffn.ident.identify, as on a real arm). The run
+2.4 together on the profile's arm (ffn.ident.identify, as on a real arm). A model-free law
+asked for cf < 1 also gets the arm's inertia identified through the same interface
+(:func:`ffn.ident.identify_dynamics`, as ``ffn identify --dynamics`` does on a real arm),
+which bounds its force gain (ffn.control.inertia_bound); the row's ``cf_realised`` is the
+law's. The run
 starts with :data:`PREROLL_S` of position mode while the law watches (how a cell enters
 forcefree mode, docs/robustness.md), and eq. (6) is integrated with the profile's true
 friction.
@@ -16,13 +20,16 @@ friction.
 from __future__ import annotations
 
 import time
+import warnings
+from dataclasses import replace
 from functools import cache
 
 from ffn.bench.records import Task
 from ffn.bench.suite import robot_model
 from ffn.control import from_identification, law_class
 from ffn.control.law import Law
-from ffn.ident import commission, identify
+from ffn.errors import FfnError, FfnWarning
+from ffn.ident import Commissioning, commission, identify, identify_dynamics
 from ffn.records import ArmModel, Trajectory
 from ffn.robot import Robot
 from ffn.sim import ForceSource, run_ideal, simulated_law
@@ -40,6 +47,9 @@ __all__ = ["PREROLL_S", "PROFILE_MODEL", "commissioned_model", "run_law_on", "ru
 
 #: A task's model path that says "identify on the profile's arm where it runs".
 PROFILE_MODEL = "identified on the profile's arm"
+
+#: The start of a law's warning that it realises a larger cf than asked (ffn.control.law).
+_REALISES = r"law '[^']*': cf = \S+ is below the lowest cf it realises"
 
 #: Position mode before forcefree on a realistic profile [s]. Chosen: 0.5 s, 500 readings at
 #: 1 ms for the law's estimate of the servo's integrator to average the monitor's noise.
@@ -63,9 +73,46 @@ def commissioned_model(robot: Robot, prof: TruthProfile) -> ArmModel:
 
 
 @cache
+def _commissioning(robot_name: str, name: str, seed: int | None) -> Commissioning:
+    """Commissioning on the named profile's arm (cached per worker process)."""
+    robot = robot_model(robot_name)
+    return commission(robot, build_arm(robot, _profile(name, seed)))
+
+
+@cache
 def _commissioned(robot_name: str, name: str, seed: int | None) -> ArmModel:
     """:func:`commissioned_model` on the named profile's arm (cached per worker process)."""
-    return commissioned_model(robot_model(robot_name), _profile(name, seed))
+    robot = robot_model(robot_name)
+    prof = _profile(name, seed)
+    return _commissioning(robot_name, name, seed).arm_model(profile_estimates(robot, prof))
+
+
+@cache
+def _with_inertia(robot_name: str, name: str, seed: int | None, identified: bool) -> ArmModel:
+    """The arm's model with its inertia identified on the profile's arm (cached per worker).
+
+    :func:`ffn.ident.identify_dynamics` through the arm's interface, on the commissioning
+    already measured, fitting friction and gravity jointly with the inertia (its default):
+    the dynamics that ``ffn identify --dynamics`` writes. Only the identified H is used,
+    to bound a model-free law's force gain; the estimates stay the model's. Where the
+    identification cannot be made on the arm (an :class:`~ffn.errors.FfnError`), a warning
+    says why and the model is the commissioning's alone.
+    """
+    robot = robot_model(robot_name)
+    model = (
+        _identified(robot_name, name, seed) if identified else _commissioned(robot_name, name, seed)
+    )
+    arm = build_arm(robot, _profile(name, seed))
+    try:
+        found = identify_dynamics(robot, arm, commissioning=_commissioning(robot_name, name, seed))
+    except FfnError as err:  # as on a real arm: the law is then built on commissioning alone
+        warnings.warn(
+            f"{robot_name}: inertia not identified ({err}); the law's constant bound stands",
+            FfnWarning,
+            stacklevel=2,
+        )
+        return model
+    return replace(model, dynamics=found.arm_model(robot).dynamics)
 
 
 @cache
@@ -76,31 +123,42 @@ def _identified(robot_name: str, name: str, seed: int | None) -> ArmModel:
 
 
 def _law(task: Task, identified: bool) -> Law:
-    """The task's law: from what was measured on the arm for a model-free law."""
+    """The task's law: from what was measured on the arm for a model-free law.
+
+    At cf < 1 a model-free law's arm model carries the identified inertia (:func:`_with_inertia`).
+    """
     robot = robot_model(task.robot.name)
     name, seed = task.servo_profile, task.draw_seed
-    model = (
-        _identified(task.robot.name, name, seed)
-        if identified
-        else _commissioned(task.robot.name, name, seed)
-    )
-    if law_class(task.law).needs != "documentation":
+    free = law_class(task.law).needs == "documentation"
+    if free and task.cf < 1.0:
+        model = _with_inertia(task.robot.name, name, seed, identified)
+    elif identified:
+        model = _identified(task.robot.name, name, seed)
+    else:
+        model = _commissioned(task.robot.name, name, seed)
+    if not free:
         return simulated_law(
             robot, cf=task.cf, cd=task.cd, cg=task.cg, law=task.law, estimates=model.estimates
         )
-    return from_identification(model, cf=task.cf, cd=task.cd, cg=task.cg, law=task.law)
+    with warnings.catch_warnings():
+        # each draw's bound differs, so its warning would repeat per draw: the row's
+        # cf_realised and the profile table's column say it instead
+        warnings.filterwarnings("ignore", _REALISES, FfnWarning)
+        return from_identification(model, cf=task.cf, cd=task.cd, cg=task.cg, law=task.law)
 
 
 def run_on_profile(
     task: Task, force: ForceSource | None, identified: bool
-) -> tuple[Trajectory, Trajectory, tuple[float, float]]:
-    """The realised run, its eq. (6) twin and the run's (wall, CPU) time [s].
+) -> tuple[Trajectory, Trajectory, tuple[float, float], float]:
+    """The realised run, its eq. (6) twin, the run's (wall, CPU) time [s] and cf_realised.
 
-    ``identified``: identify the profile's arm (else commission it and take the robot
-    file's friction and gravity).
+    ``identified``: identify the profile's arm (else commission it and take the profile's
+    own friction and gravity). cf_realised is the law's, as built from what was measured.
     """
     prof = _profile(task.servo_profile, task.draw_seed)
-    return run_law_on(task, force, prof, _law(task, identified))
+    law = _law(task, identified)
+    real, ideal, clocks = run_law_on(task, force, prof, law)
+    return real, ideal, clocks, law.cf_realised
 
 
 def run_law_on(

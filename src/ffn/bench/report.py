@@ -167,11 +167,14 @@ def profile_lines(rows: Sequence[Row]) -> list[str]:
     """Per robot, law and coefficient set on a truth profile: the runs' spread (Markdown).
 
     Fraction stable, nrmse at the 50th and 90th percentile and the worst, over every draw and
-    fidelity scenario (a tripped run counts as infinitely far from eq. (6)).
+    fidelity scenario (a tripped run counts as infinitely far from eq. (6)), and the range of
+    the cf the laws realised (a bound of the law acts where it is above cf; nrmse is measured
+    against eq. (6) at the cf asked for).
     """
     lines = [
-        "| robot | law | profile | (cf, cd, cg) | runs | stable | nrmse p50 | nrmse p90 | worst |",
-        "|---|---|---|---|---:|---:|---:|---:|---:|",
+        "| robot | law | profile | (cf, cd, cg) | runs | stable | nrmse p50 | nrmse p90 | worst "
+        "| cf_realised |",
+        "|---|---|---|---|---:|---:|---:|---:|---:|---|",
     ]
     groups: dict[tuple[Any, ...], list[Row]] = {}
     for r in rows:
@@ -183,10 +186,13 @@ def profile_lines(rows: Sequence[Row]) -> list[str]:
         stable = sum(r.stable for r in sub)
         # an observed value at each percentile (no interpolation between tripped runs)
         p50, p90 = (float(np.percentile(values, p, method="inverted_cdf")) for p in (50, 90))
+        realised = [r.cf_realised for r in sub if r.cf_realised is not None]
+        lo, hi = (min(realised), max(realised)) if realised else (None, None)
+        spread = _cell(lo, ".3g") if lo == hi else f"{lo:.3g}-{hi:.3g}"
         lines.append(
             f"| {robot} | {law} | {prof} | ({cf:g}, {cd:g}, {cg:g}) | {len(sub)} | "
             f"{stable / len(sub):.0%} | {_cell(p50, '.3g')} | {_cell(p90, '.3g')} | "
-            f"{_cell(float(values.max()), '.3g')} |"
+            f"{_cell(float(values.max()), '.3g')} | {spread} |"
         )
     return lines
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ffn.bench.figures import replay_step_us
-from ffn.bench.profile_runs import PROFILE_MODEL, run_on_profile
+from ffn.bench.profile_runs import run_on_profile
 from ffn.bench.records import Row, Task, Trace
 from ffn.bench.safety_runs import run_safety
 from ffn.bench.suite import SafetyScenario, robot_model
@@ -66,8 +66,8 @@ def run_one(task: Task) -> tuple[Row, Trace | None]:
     force = None if scenario.force is None else scenario.force.build(robot, task.robot)
     cf, cd, cg, duration_s = task.cf, task.cd, task.cg, scenario.duration_s
     if task.servo_profile != "matched":  # commissioned, run after a pre-roll: no replay
-        real, ideal, clocks = run_on_profile(task, force, task.model_path is not None)
-        row = _row(task, robot, force, real, ideal, clocks, (math.nan, math.nan, None))
+        real, ideal, clocks, cf_r = run_on_profile(task, force, task.model_path is not None)
+        row = _row(task, robot, force, real, ideal, clocks, (math.nan, math.nan, None), cf_r)
         return row, (_trace(real, ideal) if task.keep_traces else None)
     est = None if task.model_path is None else _identified(task.robot.name, task.model_path)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -94,8 +94,13 @@ def _row(
     ideal: Trajectory,
     clocks: tuple[float, float],
     timing: tuple[float, float, bool | None],
+    cf_realised: float | None = None,
 ) -> Row:
-    """The measures of a run against its eq. (6) twin; ``clocks``: its wall and CPU time [s]."""
+    """The measures of a run against its eq. (6) twin; ``clocks``: its wall and CPU time [s].
+
+    ``cf_realised``: the law's, where it was built from what was measured on the arm (None:
+    the documented robot's, :func:`_cf_realised`).
+    """
     scenario = task.scenario
     wall, cpu = clocks
     step_med, step_p95, replay_same = timing
@@ -138,13 +143,10 @@ def _row(
         replay_matches_run=replay_same,
         trip_time_s=real.trip_time_s,
         trip_reason=real.trip_reason,
-        cf_realised=_cf_realised(
-            task.robot.name,
-            task.law,
-            task.cf,
-            task.cd,
-            task.cg,
-            None if task.model_path == PROFILE_MODEL else task.model_path,
+        cf_realised=(
+            _cf_realised(task.robot.name, task.law, task.cf, task.cd, task.cg, task.model_path)
+            if cf_realised is None
+            else cf_realised
         ),
         servo_profile=task.servo_profile,
         draw_seed=task.draw_seed,

@@ -125,8 +125,10 @@ def identified_bound(model: ArmModel, cf: float, ceiling: float) -> dict[str, An
             f"{dynamics!r:.80}"
         )
     ratio = largest_inertia_ratio(inertias, model.servo.ktau, home)
-    note = (
-        f"identified inertia: largest lambda(Ktau H^-1) {ratio:.3g} within "
-        f"{POSTURE_SPAN_RAD:g} rad of home, keeping {INERTIA_FLOOR:g} of cf_realised's inertia"
-    )
-    return {"max_force_gain": force_gain_for_ratio(ratio, ceiling), "bound_note": note}
+    gain = force_gain_for_ratio(ratio, ceiling)
+    seen = f"largest lambda(Ktau H^-1) {ratio:.3g} within {POSTURE_SPAN_RAD:g} rad of home"
+    if gain < ceiling:
+        note = f"identified inertia: {seen}, keeping {INERTIA_FLOOR:g} of cf_realised's inertia"
+    else:  # the identified inertia allows more than the constant: the constant acts
+        note = f"the constant bound {ceiling:g}; the identified inertia allows more ({seen})"
+    return {"max_force_gain": gain, "bound_note": note}

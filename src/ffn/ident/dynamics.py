@@ -85,7 +85,8 @@ class DynamicsConfig:
     #: most ``max_acceleration_rad_s2``: torque left for gravity and the servo's correction.
     acceleration_fraction: float = 0.3
     max_acceleration_rad_s2: float = 15.0
-    #: Height kept above the floor (z = 0 of the base) by every moving frame's origin [m].
+    #: Height kept above the floor (the robot's ``floor_z_m``, z = 0 of the base unless its
+    #: file says otherwise) by every moving frame's origin [m].
     floor_margin_m: float = 0.05
     #: States per period on which the planner evaluates the condition number; random starts;
     #: L-BFGS-B iterations (10: most of the gain, at a few seconds on a 6-axis arm).
@@ -244,7 +245,8 @@ def bounds_for(robot: Robot, cfg: DynamicsConfig) -> tuple[np.ndarray, Excitatio
     amax = np.full(robot.nq, cfg.max_acceleration_rad_s2)
     ok = np.isfinite(effort) & (effort > 0)
     amax[ok] = np.minimum(amax[ok], cfg.acceleration_fraction * effort[ok] / robot.servo.ktau[ok])
-    return center, ExcitationBounds(lo, hi, vmax, amax, cfg.floor_margin_m)
+    floor = -math.inf if robot.floor_z_m is None else robot.floor_z_m + cfg.floor_margin_m
+    return center, ExcitationBounds(lo, hi, vmax, amax, floor)
 
 
 def _row_weights(robot: Robot) -> np.ndarray:

@@ -94,7 +94,8 @@ class ExcitationBounds:
         upper: highest position [rad].
         velocity: largest speed [rad/s].
         acceleration: largest acceleration [rad/s^2].
-        floor_m: the floor's height plus the margin kept above it [m] (world z).
+        floor_m: the floor's height plus the margin kept above it [m] (world z; -inf: no
+            floor).
 
     """
 
