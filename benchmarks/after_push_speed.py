@@ -4,9 +4,11 @@ The bench calls a run ``stable`` when it ends inside the joint ranges; a tip pus
 0.6 s. Eq. (6) at cd = 0 coasts once the push has ended (0.10 s), so its joint speed stays
 constant; a realised arm whose speed keeps growing is being driven by the law, not by the
 push. This script runs the default law's tip push on ``random`` draws (as ``ffn bench
---servo-profile random`` does: commissioned, the profile's own estimates) and on
-``matched``, and prints, per run, the joint-speed norm at the end over the one 20 ms after
-the push (both averaged over 20 ms), realised and eq. (6), and the joint that grows most.
+--servo-profile random`` does: commissioned, the profile's own estimates, and since 4b0e6ee
+at cf < 1 the inertia identified, which bounds the law's gain; docs/robustness.md's table
+was measured before, with the constant bound) and on ``matched``, and prints, per run, the
+joint-speed norm at the end over the one 20 ms after the push (both averaged over 20 ms),
+realised and eq. (6), and the joint that grows most.
 
     python benchmarks/after_push_speed.py --robots kr6r900 mk3s --draws 20 --json PATH
 """

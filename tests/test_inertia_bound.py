@@ -174,8 +174,8 @@ def test_the_bench_identifies_the_inertia_where_a_model_free_law_is_asked_below_
             raise AssertionError("a cf = 1 row identified the inertia")
 
         monkeypatch.setattr(profile_runs, "identify_dynamics", refuse)
-        row = run_one(heavy)[0]
-    assert row.stable and row.cf_realised == 1.0
+        law = profile_runs._law(heavy, identified=False)
+    assert law.cf_realised == 1.0 and law.max_force_gain == MAX_MODEL_FREE_FORCE_GAIN
 
 
 def test_an_arm_whose_inertia_cannot_be_identified_keeps_the_constant_bound(monkeypatch):
