@@ -75,7 +75,7 @@ def one(item: tuple[str, int | None]) -> list[dict[str, Any]]:
             )
             ideal = run_ideal(robot, cf=task.cf, cd=0.0, cg=0.0, duration_s=duration, force=force)
         else:
-            real, ideal, _, _ = run_on_profile(task, force, False)
+            real, ideal, _, _, _ = run_on_profile(task, force, False)
         f = np.asarray(real.force).reshape(len(real.t), -1)
         t_end = float(np.asarray(real.t)[np.nonzero(np.linalg.norm(f, axis=1) > 0)[0].max()])
         row = {"robot": robot_name, "profile": profile, "seed": seed, "cf": task.cf}

@@ -55,6 +55,7 @@ ROW_KEYS = [
     "worst_joint",  # issue 11: which joint sets nrmse,
     "loaded_nrmse",  # ... the nrmse over the joints the push loads past their friction,
     "unloaded_joints",  # ... and the moving joints it does not
+    "nrmse_at_cf_realised",  # ... and nrmse against eq. (6) at the cf the law realised
 ]
 # ... and of the document around them.
 DOC_KEYS = [

@@ -149,7 +149,8 @@ def test_the_bench_identifies_the_inertia_where_a_model_free_law_is_asked_below_
     """ffn bench off matched: a cf < 1 row's law carries the arm's identified inertia.
 
     Random draw 0, tip push: the row's cf_realised is the bounded law's (0.745 measured, the
-    constant bound's 0.526 without it) and its nrmse 0.41 (2.02 without). A cf = 1 row
+    constant bound's 0.526 without it) and its nrmse 0.41 (2.02 without); 0.365 against
+    eq. (6) at cf_realised (nrmse_at_cf_realised). A cf = 1 row
     identifies nothing more than the commissioning.
     """
     from ffn.bench import profile_runs
@@ -167,6 +168,9 @@ def test_the_bench_identifies_the_inertia_where_a_model_free_law_is_asked_below_
         assert row.stable and row.draw_seed == 0
         assert 0.65 < row.cf_realised < 0.85
         assert row.nrmse < 0.6
+        # against eq. (6) at the cf it realises: closer (0.365 measured), and still not
+        # there, as H - (1 - cf_r) Ktau is not cf_r H
+        assert 0.2 < row.nrmse_at_cf_realised < row.nrmse
         # the row says cf_realised; the law's warning, different per draw, is not repeated
         assert not [w for w in seen if "lowest cf it realises" in str(w.message)]
 

@@ -265,6 +265,9 @@ class Row:
         loaded_nrmse: the nrmse over the joints the push loads by at least their Coulomb
             friction (ffn.metrics.loaded_nrmse), or None.
         unloaded_joints: the joints (1-based) that eq. (6) moves but the push loads less.
+        nrmse_at_cf_realised: ``nrmse`` against eq. (6) at ``cf_realised`` instead of cf:
+            how closely the arm has the inertia the law says it gives. None where the two
+            are the same, the run tripped or eq. (6) does not move.
 
     """
 
@@ -304,6 +307,7 @@ class Row:
     worst_joint: int | None = None
     loaded_nrmse: float | None = None
     unloaded_joints: tuple[int, ...] = ()
+    nrmse_at_cf_realised: float | None = None
 
     @property
     def key(self) -> RowKey:

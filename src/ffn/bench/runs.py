@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from functools import cache
 from pathlib import Path
 
@@ -66,8 +67,9 @@ def run_one(task: Task) -> tuple[Row, Trace | None]:
     force = None if scenario.force is None else scenario.force.build(robot, task.robot)
     cf, cd, cg, duration_s = task.cf, task.cd, task.cg, scenario.duration_s
     if task.servo_profile != "matched":  # commissioned, run after a pre-roll: no replay
-        real, ideal, clocks, cf_r = run_on_profile(task, force, task.model_path is not None)
+        real, ideal, clocks, cf_r, at_r = run_on_profile(task, force, task.model_path is not None)
         row = _row(task, robot, force, real, ideal, clocks, (math.nan, math.nan, None), cf_r)
+        row = replace(row, nrmse_at_cf_realised=_at_realised(real, at_r, row))
         return row, (_trace(real, ideal) if task.keep_traces else None)
     est = None if task.model_path is None else _identified(task.robot.name, task.model_path)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -78,6 +80,12 @@ def run_one(task: Task) -> tuple[Row, Trace | None]:
     ideal = run_ideal(robot, cf=cf, cd=cd, cg=cg, duration_s=duration_s, force=force)
     timing = replay_step_us(robot, task.law, task.cf, task.cd, task.cg, real, est)
     row = _row(task, robot, force, real, ideal, (wall, cpu), timing)
+    at_r = None
+    if row.cf_realised is not None and row.cf_realised != cf and real.stable:
+        at_r = run_ideal(
+            robot, cf=row.cf_realised, cd=cd, cg=cg, duration_s=duration_s, force=force
+        )
+    row = replace(row, nrmse_at_cf_realised=_at_realised(real, at_r, row))
     return row, (_trace(real, ideal) if task.keep_traces else None)
 
 
@@ -154,6 +162,13 @@ def _row(
         loaded_nrmse=loaded,
         unloaded_joints=unloaded,
     )
+
+
+def _at_realised(real: Trajectory, at_realised: Trajectory | None, row: Row) -> float | None:
+    """The run's nrmse against eq. (6) at cf_realised, where that differs from cf."""
+    if at_realised is None or not real.stable or row.nrmse is None:
+        return None
+    return _finite(nrmse(real, at_realised))
 
 
 def _joints(
