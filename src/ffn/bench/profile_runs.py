@@ -152,23 +152,24 @@ def run_on_profile(
 ) -> tuple[Trajectory, Trajectory, tuple[float, float], float, Trajectory | None]:
     """The run, its eq. (6) twin, (wall, CPU) time [s], cf_realised, eq. (6) at cf_realised.
 
-    The last is None where cf_realised is cf. ``identified``: identify the profile's arm
-    (else commission it and take the profile's own friction and gravity). cf_realised is the
-    law's, as built from what was measured.
+    The last is None where cf_realised is cf or the run tripped. ``identified``: identify
+    the profile's arm (else commission it and take the profile's own friction and gravity).
+    cf_realised is the law's, as built from what was measured.
     """
     prof = _profile(task.servo_profile, task.draw_seed)
     law = _law(task, identified)
     real, ideal, clocks = run_law_on(task, force, prof, law)
     at_realised = None
-    if law.cf_realised != task.cf:
+    if law.cf_realised != task.cf and real.stable:
+        robot = robot_model(task.robot.name)
         at_realised = run_ideal(
-            robot_model(task.robot.name),
+            robot,
             cf=law.cf_realised,
             cd=task.cd,
             cg=task.cg,
             duration_s=task.scenario.duration_s,
             force=force,
-            friction=truth_friction(robot_model(task.robot.name), prof),
+            friction=truth_friction(robot, prof),
         )
     return real, ideal, clocks, law.cf_realised, at_realised
 

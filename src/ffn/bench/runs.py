@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import replace
 from functools import cache
 from pathlib import Path
 
@@ -68,8 +67,7 @@ def run_one(task: Task) -> tuple[Row, Trace | None]:
     cf, cd, cg, duration_s = task.cf, task.cd, task.cg, scenario.duration_s
     if task.servo_profile != "matched":  # commissioned, run after a pre-roll: no replay
         real, ideal, clocks, cf_r, at_r = run_on_profile(task, force, task.model_path is not None)
-        row = _row(task, robot, force, real, ideal, clocks, (math.nan, math.nan, None), cf_r)
-        row = replace(row, nrmse_at_cf_realised=_at_realised(real, at_r, row))
+        row = _row(task, robot, force, real, ideal, clocks, (math.nan, math.nan, None), cf_r, at_r)
         return row, (_trace(real, ideal) if task.keep_traces else None)
     est = None if task.model_path is None else _identified(task.robot.name, task.model_path)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -79,13 +77,11 @@ def run_one(task: Task) -> tuple[Row, Trace | None]:
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     ideal = run_ideal(robot, cf=cf, cd=cd, cg=cg, duration_s=duration_s, force=force)
     timing = replay_step_us(robot, task.law, task.cf, task.cd, task.cg, real, est)
-    row = _row(task, robot, force, real, ideal, (wall, cpu), timing)
+    cf_r = _cf_realised(task.robot.name, task.law, cf, cd, cg, task.model_path)
     at_r = None
-    if row.cf_realised is not None and row.cf_realised != cf and real.stable:
-        at_r = run_ideal(
-            robot, cf=row.cf_realised, cd=cd, cg=cg, duration_s=duration_s, force=force
-        )
-    row = replace(row, nrmse_at_cf_realised=_at_realised(real, at_r, row))
+    if cf_r != cf and real.stable:
+        at_r = run_ideal(robot, cf=cf_r, cd=cd, cg=cg, duration_s=duration_s, force=force)
+    row = _row(task, robot, force, real, ideal, (wall, cpu), timing, cf_r, at_r)
     return row, (_trace(real, ideal) if task.keep_traces else None)
 
 
@@ -102,12 +98,12 @@ def _row(
     ideal: Trajectory,
     clocks: tuple[float, float],
     timing: tuple[float, float, bool | None],
-    cf_realised: float | None = None,
+    cf_realised: float,
+    at_realised: Trajectory | None,
 ) -> Row:
     """The measures of a run against its eq. (6) twin; ``clocks``: its wall and CPU time [s].
 
-    ``cf_realised``: the law's, where it was built from what was measured on the arm (None:
-    the documented robot's, :func:`_cf_realised`).
+    ``cf_realised``: the law's; ``at_realised``: eq. (6) at it, where it differs from cf.
     """
     scenario = task.scenario
     wall, cpu = clocks
@@ -151,24 +147,18 @@ def _row(
         replay_matches_run=replay_same,
         trip_time_s=real.trip_time_s,
         trip_reason=real.trip_reason,
-        cf_realised=(
-            _cf_realised(task.robot.name, task.law, task.cf, task.cd, task.cg, task.model_path)
-            if cf_realised is None
-            else cf_realised
-        ),
+        cf_realised=cf_realised,
         servo_profile=task.servo_profile,
         draw_seed=task.draw_seed,
         worst_joint=worst,
         loaded_nrmse=loaded,
         unloaded_joints=unloaded,
+        nrmse_at_cf_realised=(
+            _finite(nrmse(real, at_realised))
+            if at_realised is not None and real.stable and ideal_moves
+            else None
+        ),
     )
-
-
-def _at_realised(real: Trajectory, at_realised: Trajectory | None, row: Row) -> float | None:
-    """The run's nrmse against eq. (6) at cf_realised, where that differs from cf."""
-    if at_realised is None or not real.stable or row.nrmse is None:
-        return None
-    return _finite(nrmse(real, at_realised))
 
 
 def _joints(
