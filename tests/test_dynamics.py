@@ -14,7 +14,7 @@ from ffn.errors import ConfigurationError
 from ffn.ident import DynamicsConfig, identify_dynamics, load_model, save_model
 from ffn.ident.consistency import consistent_parameters, min_eigenvalues, sample_postures
 from ffn.ident.dynamic_regressor import DynamicRegressor
-from ffn.ident.dynamics import bounds_for
+from ffn.ident.dynamics import _make_plans, _plans, bounds_for
 from ffn.ident.excitation import plan_excitation
 from ffn.sim import SimulatedArm
 from ffn.sim.truth import dynamic_parameters
@@ -112,6 +112,22 @@ def test_identification_recovers_the_urdf_base_parameters(mk3s, mk3s_dynamics):
     assert np.allclose(est.gravity.b, mk3s.offset, rtol=0.02, atol=1e-3)
     assert found.heldout_torque_error_pct < 0.05
     assert found.ls_min_eigenvalue > 0 and found.consistent.moved_sigma < 1e-3
+
+
+def test_an_arm_identified_again_reuses_its_plans_and_no_caller_can_change_them(
+    mk3s, mk3s_dynamics
+):
+    cfg, reg = DynamicsConfig(), mk3s_dynamics.regressor
+    again = _plans(mk3s, reg, cfg, None, True)
+    assert all(a is b for a, b in zip(again, mk3s_dynamics.plans, strict=True))
+    fresh = _make_plans(mk3s, reg, cfg, None)  # the planner is deterministic: same motions
+    for old, new in zip(again, fresh, strict=True):
+        assert np.array_equal(old.trajectory.sine, new.trajectory.sine)
+        assert np.array_equal(old.trajectory.cosine, new.trajectory.cosine)
+    with pytest.raises(ValueError, match="read-only"):
+        again[0].trajectory.sine[0, 0] = 1.0
+    other = _plans(mk3s, reg, DynamicsConfig(seed=5), None, True)  # other settings: planned
+    assert not np.array_equal(other[0].trajectory.sine, again[0].trajectory.sine)
 
 
 def test_consistency_correction_gives_positive_definite_mass_matrices(mk3s):

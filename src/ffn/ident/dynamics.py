@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
@@ -255,7 +256,41 @@ def _row_weights(robot: Robot) -> np.ndarray:
     return np.asarray(1.0 / np.where(np.isfinite(effort) & (effort > 0), effort, 1.0))
 
 
+#: Plans already made in this process, per robot object and (settings, joint fit): the
+#: planner reads only the robot's kinematics, limits, home and documented Ktau, which a
+#: :class:`~ffn.robot.Robot` (frozen) keeps, so an arm identified again (the bench's draws,
+#: a file's tests) reuses them. Their arrays are read-only, so that no caller can change
+#: the next one's motions.
+_PLAN_CACHE: weakref.WeakKeyDictionary[
+    Robot, dict[tuple[DynamicsConfig, bool], tuple[PlannedExcitation, ...]]
+] = weakref.WeakKeyDictionary()
+
+
+def _read_only(plan: PlannedExcitation) -> PlannedExcitation:
+    traj = plan.trajectory
+    for array in (traj.center, traj.sine, traj.cosine, plan.peak_ratio):
+        array.flags.writeable = False
+    return plan
+
+
 def _plans(
+    robot: Robot,
+    regressor: DynamicRegressor,
+    cfg: DynamicsConfig,
+    progress: Progress | None,
+    joint: bool,
+) -> list[PlannedExcitation]:
+    total = cfg.fit_motions + 1
+    cached = _PLAN_CACHE.setdefault(robot, {})
+    key = (cfg, joint)
+    if key not in cached:
+        cached[key] = tuple(_read_only(p) for p in _make_plans(robot, regressor, cfg, progress))
+    if progress is not None:
+        progress("planning excitation", total, total)
+    return list(cached[key])
+
+
+def _make_plans(
     robot: Robot, regressor: DynamicRegressor, cfg: DynamicsConfig, progress: Progress | None
 ) -> list[PlannedExcitation]:
     center, bounds = bounds_for(robot, cfg)
@@ -280,8 +315,6 @@ def _plans(
                 seed=cfg.seed + (100 if held else i),
             )
         )
-    if progress is not None:
-        progress("planning excitation", total, total)
     return out
 
 
@@ -388,7 +421,7 @@ def identify_dynamics(
     regressor = DynamicRegressor.from_model(
         robot.model, gravity=joint, friction=joint, offset=joint
     )
-    plans = _plans(robot, regressor, cfg, progress)
+    plans = _plans(robot, regressor, cfg, progress, joint)
     driver = Driver(arm, robot.lower_limits, robot.upper_limits)
     motions = _measure(robot, driver, plans, regressor, cfg, estimates, progress)
     period = driver.period_s
