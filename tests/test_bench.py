@@ -56,6 +56,7 @@ ROW_KEYS = [
     "loaded_nrmse",  # ... the nrmse over the joints the push loads past their friction,
     "unloaded_joints",  # ... and the moving joints it does not
     "nrmse_at_cf_realised",  # ... and nrmse against eq. (6) at the cf the law realised
+    "rest_hold",  # whether the law ran behind the cell's rest hold (bench --rest-hold)
 ]
 # ... and of the document around them.
 DOC_KEYS = [
@@ -63,6 +64,7 @@ DOC_KEYS = [
     "laws",
     "default_law",
     "estimates",
+    "rest_hold",
     "jobs",
     "wall_s",
     "cpu_count",
@@ -466,3 +468,41 @@ def test_the_profile_table_gives_the_spread_and_the_cf_the_laws_realised():
         "| mk3s | paper | random | (0.5, 0, 0) | 3 | 67% | 0.5 | inf | inf | 0.7-0.745 |"
     )
     assert heavy.endswith("| 1 | 100% | 0.1 | 0.1 | 0.1 | 1 |")
+
+
+def test_rest_hold_plans_on_the_suite_runs_and_not_on_the_safety_group():
+    kw = {"robots": ["mk3s"], "laws": [DEFAULT_LAW]}
+    held = bench.plan(scenarios=["tip-push", "rest"], rest_hold=True, **kw)
+    assert held and all(t.rest_hold for t in held)
+    assert not any(t.rest_hold for t in bench.plan(scenarios=["rest"], **kw))
+    safety = bench.plan(scenarios=["safety"], rest_hold=True, **kw)  # their own composition
+    assert safety and not any(t.rest_hold for t in safety)
+    with pytest.raises(ParameterError, match="rest_hold must be True or False, got 'yes'"):
+        bench.plan(rest_hold="yes", **kw)
+
+
+def test_behind_the_rest_hold_a_typical_kr6_stays_put_where_the_law_alone_drifts():
+    """docs/bench.md, "The law behind the rest hold": (1, 0, 0) at rest on typical.
+
+    The law alone drifts there (eq. (6) is a frictionless arm; the monitor's noise and bias
+    move it past stiction: in 10 s its A6 reaches the joint range); behind the rest hold
+    nothing moves. Both runs are the bench's, 3 s of the rest scenario.
+    """
+    entry = next(r for r in bench.suite_robots() if r.name == "kr6r900")
+    rest = bench.Scenario("rest-3s", None, 3.0, ((1.0, 0.0, 0.0),), "drift")
+    runs = {
+        hold: bench.run_one(
+            bench.Task(entry, DEFAULT_LAW, rest, 1.0, 0.0, 0.0, servo_profile="typical",
+                       rest_hold=hold)
+        )[0]
+        for hold in (False, True)
+    }  # fmt: skip
+    assert runs[True].rest_hold and not runs[False].rest_hold
+    assert runs[True].stable and runs[True].drift_mm < 1e-3
+    assert runs[False].drift_mm > 0.1  # the reason for the option: the law alone moves
+
+
+def test_rest_hold_on_matched_runs_the_law_behind_it(mk3s_entry):
+    rest = bench.Scenario("rest-short", None, 0.2, ((1.0, 0.0, 0.0),), "drift")
+    row, _ = bench.run_one(bench.Task(mk3s_entry, DEFAULT_LAW, rest, 1.0, 0.0, 0.0, rest_hold=True))
+    assert row.rest_hold and row.stable and row.drift_mm == 0.0

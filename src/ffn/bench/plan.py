@@ -37,6 +37,7 @@ def plan(
     servo_profile: str = "matched",
     draws: int | None = None,
     seed: int | None = None,
+    rest_hold: bool = False,
 ) -> list[Task]:
     """The runs of a suite, longest first; ParameterError for an unknown name.
 
@@ -47,14 +48,30 @@ def plan(
     ``servo_profile`` names the truth profile every fidelity run's arm runs (ffn.sim.profiles);
     ``"random"`` runs ``draws`` draws (seeds ``seed``, ``seed + 1``, ...) of each run;
     ``"typical"`` and ``"harsh"`` with ``draws`` or ``seed`` run that many noise seeds.
+    ``rest_hold``: every fidelity, drift and settle run's law behind the cell's rest hold
+    (:class:`~ffn.runtime.RestHold`); a safety scenario runs its own composition.
     """
+    if not isinstance(rest_hold, bool):
+        raise ParameterError(f"rest_hold must be True or False, got {rest_hold!r}")
     chosen_robots = _chosen("robot", robots, suite_robots(), quick)
     chosen_scenarios = _scenarios(scenarios, quick)
     chosen_laws = tuple(dict.fromkeys(laws)) if laws else default_laws()
     _known("law", chosen_laws, LAWS)
     seeds = _draw_seeds(servo_profile, draws, seed)
     tasks = [
-        Task(robot, law, scenario, cf, cd, cg, keep_traces, None, servo_profile, draw)
+        Task(
+            robot,
+            law,
+            scenario,
+            cf,
+            cd,
+            cg,
+            keep_traces,
+            None,
+            servo_profile,
+            draw,
+            rest_hold and not isinstance(scenario, SafetyScenario),
+        )
         for robot in chosen_robots
         for law in chosen_laws
         for scenario in chosen_scenarios

@@ -32,6 +32,7 @@ from ffn.errors import FfnError, FfnWarning
 from ffn.ident import Commissioning, commission, identify, identify_dynamics
 from ffn.records import ArmModel, Trajectory
 from ffn.robot import Robot
+from ffn.runtime import RestHold
 from ffn.sim import ForceSource, run_ideal, simulated_law
 from ffn.sim.forces import Shifted
 from ffn.sim.profiles import (
@@ -158,6 +159,8 @@ def run_on_profile(
     """
     prof = _profile(task.servo_profile, task.draw_seed)
     law = _law(task, identified)
+    if task.rest_hold:
+        law = RestHold(law, robot_model(task.robot.name))
     real, ideal, clocks = run_law_on(task, force, prof, law)
     at_realised = None
     if law.cf_realised != task.cf and real.stable:

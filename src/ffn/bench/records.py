@@ -203,6 +203,8 @@ class Task:
         servo_profile: the truth profile the arm runs (ffn.sim.profiles; ``"matched"``:
             the law's own model).
         draw_seed: a ``"random"`` profile's seed, else None.
+        rest_hold: run the law behind the cell's rest hold (:class:`~ffn.runtime.RestHold`,
+            its default settings), as :mod:`ffn.runtime` runs it in a cell.
 
     """
 
@@ -216,6 +218,7 @@ class Task:
     model_path: str | None = None
     servo_profile: str = "matched"
     draw_seed: int | None = None
+    rest_hold: bool = False
 
 
 @dataclass(frozen=True)
@@ -268,6 +271,7 @@ class Row:
         nrmse_at_cf_realised: ``nrmse`` against eq. (6) at ``cf_realised`` instead of cf:
             how closely the arm has the inertia the law says it gives. None where the two
             are the same, the run tripped or eq. (6) does not move.
+        rest_hold: whether the law ran behind the cell's rest hold (ffn.runtime.RestHold).
 
     """
 
@@ -308,6 +312,7 @@ class Row:
     loaded_nrmse: float | None = None
     unloaded_joints: tuple[int, ...] = ()
     nrmse_at_cf_realised: float | None = None
+    rest_hold: bool = False
 
     @property
     def key(self) -> RowKey:
@@ -467,6 +472,7 @@ class SuiteResult:
         traces: thinned tip traces by row key, when asked for.
         load_average: the machine's 1-minute load average at the start and the end.
         estimates: ``"exact"`` or ``"identified"``.
+        rest_hold: whether the laws ran behind the cell's rest hold (ffn.runtime.RestHold).
 
     """
 
@@ -479,6 +485,7 @@ class SuiteResult:
     traces: Mapping[RowKey, Trace] = field(default_factory=dict)
     load_average: tuple[float, float] | None = None
     estimates: str = "exact"
+    rest_hold: bool = False
 
     def as_dict(self) -> dict[str, object]:
         """The ``--json`` document."""
@@ -487,6 +494,7 @@ class SuiteResult:
             "laws": list(self.laws),
             "default_law": DEFAULT_LAW,
             "estimates": self.estimates,
+            "rest_hold": self.rest_hold,
             "jobs": self.jobs,
             "wall_s": self.wall_s,
             "cpu_count": os.cpu_count(),

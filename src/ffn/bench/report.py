@@ -226,7 +226,9 @@ def to_markdown(result: SuiteResult) -> str:
     lines.append(
         f"{len(result.rows)} runs in {result.wall_s:.1f} s on {result.jobs} worker(s); "
         f"laws {', '.join(result.laws)} (default law: {DEFAULT_LAW}); "
-        f"{result.estimates} estimates{load}."
+        f"{result.estimates} estimates"
+        f"{'; laws behind the rest hold (ffn.runtime.RestHold)' if result.rest_hold else ''}"
+        f"{load}."
     )
     return "\n".join(lines) + "\n"
 

@@ -49,6 +49,7 @@ def run_suite(
     servo_profile: str = "matched",
     draws: int | None = None,
     seed: int | None = None,
+    rest_hold: bool = False,
 ) -> SuiteResult:
     """Run the suite and measure its figures.
 
@@ -73,6 +74,8 @@ def run_suite(
         draws: for ``"random"``: how many draws of each run (seeds ``seed`` on); for
             ``"typical"`` and ``"harsh"``: how many noise seeds (:func:`~ffn.bench.plan.plan`).
         seed: the first draw's or noise seed (None: 0, and a named profile as it is).
+        rest_hold: run each law behind the cell's rest hold (:class:`~ffn.runtime.RestHold`,
+            its default settings): what a cell runs, where an arm at rest must stay put.
 
     """
     if executor is None:
@@ -90,6 +93,7 @@ def run_suite(
         servo_profile=servo_profile,
         draws=draws,
         seed=seed,
+        rest_hold=rest_hold,
     )
     start, load_start = time.perf_counter(), _load()
     with contextlib.ExitStack() as stack:
@@ -110,7 +114,9 @@ def run_suite(
     wall = time.perf_counter() - start
     load_end = _load()
     load = None if load_start is None or load_end is None else (load_start, load_end)
-    return SuiteResult(rows, fig, wall, executor.jobs, quick, laws_run, traces, load, estimates)
+    return SuiteResult(
+        rows, fig, wall, executor.jobs, quick, laws_run, traces, load, estimates, rest_hold
+    )
 
 
 def _batches(tasks: list[Task], jobs: int) -> list[tuple[Task, ...]]:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from functools import cache
+from functools import cache, partial
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +29,7 @@ from ffn.metrics import (
 )
 from ffn.records import Estimates, Trajectory
 from ffn.robot import Robot
+from ffn.runtime import RestHold
 from ffn.sim import ForceSource, run_forcefree, run_ideal
 from ffn.timing import DEFAULT_CONTROLLER_PERIOD_S
 
@@ -71,9 +72,11 @@ def run_one(task: Task) -> tuple[Row, Trace | None]:
         return row, (_trace(real, ideal) if task.keep_traces else None)
     est = None if task.model_path is None else _identified(task.robot.name, task.model_path)
     t0, c0 = time.perf_counter(), time.process_time()
+    wrap = partial(RestHold, robot=robot) if task.rest_hold else None
     real = run_forcefree(
-        robot, cf=cf, cd=cd, cg=cg, duration_s=duration_s, force=force, law=task.law, estimates=est
-    )
+        robot, cf=cf, cd=cd, cg=cg, duration_s=duration_s, force=force, law=task.law,
+        estimates=est, wrap=wrap,
+    )  # fmt: skip
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     ideal = run_ideal(robot, cf=cf, cd=cd, cg=cg, duration_s=duration_s, force=force)
     timing = replay_step_us(robot, task.law, task.cf, task.cd, task.cg, real, est)
@@ -153,6 +156,7 @@ def _row(
         worst_joint=worst,
         loaded_nrmse=loaded,
         unloaded_joints=unloaded,
+        rest_hold=task.rest_hold,
         nrmse_at_cf_realised=(
             _finite(nrmse(real, at_realised))
             if at_realised is not None and real.stable and ideal_moves

@@ -48,6 +48,7 @@ def _bench(args: argparse.Namespace) -> int:
             servo_profile=args.servo_profile,
             draws=args.draws,
             seed=args.seed,
+            rest_hold=args.rest_hold,
         )
     table = to_markdown(result)
     print(table, end="")

@@ -190,6 +190,12 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--models", type=Path, default=None, help="keep the identified models in this folder"
     )
+    bench.add_argument(
+        "--rest-hold",
+        action="store_true",
+        help="run each law behind the cell's rest hold (ffn.runtime.RestHold), as a cell "
+        "runs it (default: the law alone)",
+    )
 
     from ffn.cli.scenario import add_arguments as scenario_arguments
 

@@ -79,6 +79,7 @@ def run_forcefree(
     guard: Guard | None = None,
     tuning: Mapping[str, Any] | None = None,
     preroll_s: float = 0.0,
+    wrap: Callable[[Law], Law] | None = None,
 ) -> Trajectory:
     """Run the forcefree law on a simulated arm from rest at home, and record it.
 
@@ -102,6 +103,8 @@ def run_forcefree(
         preroll_s: seconds of position mode (holding home, the law watching) before
             forcefree mode begins; the force and the record start with forcefree mode
             (:class:`ffn.runtime.ModeController`: how a cell enters forcefree mode).
+        wrap: what the law runs behind, given the law (a cell's layer, such as
+            ``lambda law: ffn.runtime.RestHold(law, robot)``); None: the law alone.
 
     """
     timing = Timing() if timing is None else timing
@@ -127,6 +130,8 @@ def run_forcefree(
         external_torque=arm.exact_external_torque,
         tuning=tuning,
     )
+    if wrap is not None:
+        controller = wrap(controller)
     return run_on_arm(
         arm, controller, duration_s, preroll_s=preroll, guard=guard, observers=observers
     )
