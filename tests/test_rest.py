@@ -122,3 +122,60 @@ def test_a_law_without_an_estimate_is_refused(mk3s):
     paper = simulated_law(mk3s, cf=1, cd=0, cg=0, law="paper")
     with pytest.raises(ParameterError, match="external_torque_estimate"):
         RestHold(paper, mk3s)
+
+
+class _ScriptedLaw:
+    """A law whose estimate is a given series: what RestHold reads, and nothing else."""
+
+    period_s = 1e-3
+
+    def __init__(self, robot, estimates, start_steps=0):
+        self.n, self._series, self.start_steps = robot.nq, estimates, start_steps
+        self._k = 0
+
+    def reset(self):
+        self._k = 0
+
+    def step(self, q, dq, tau_monitor):
+        self._k += 1
+        return np.array(q, dtype=float)
+
+    def external_torque_estimate(self):
+        return self._series[min(self._k, len(self._series)) - 1]
+
+    def amend(self, qd_sent):
+        pass
+
+
+def _hold_on(robot, series, config=None, start_steps=0):
+    hold = RestHold(_ScriptedLaw(robot, series, start_steps), robot, config)
+    for _ in range(len(series)):
+        hold.step(robot.home, np.zeros(robot.nq), np.zeros(robot.nq))
+    return hold
+
+
+def test_the_breakaway_torque_stays_above_the_estimates_noise_at_rest(mk3s):
+    """Noise at half the force's breakaway torque on joint 2: no breakaway in 10 s."""
+    base = _hold_on(mk3s, [np.zeros(2)]).breakaway_torque  # the force's, at home
+    rng = np.random.default_rng(4)
+    sigma = np.array([0.0, base[1] / 2.0])
+    series = list(rng.standard_normal((10_000, 2)) * sigma)
+    quiet = _hold_on(mk3s, series)
+    assert quiet.events == () and quiet.held
+    # the measured noise sets joint 2's breakaway torque: about 6 x its low-passed RMS
+    alpha = 1.0 - np.exp(-1.0)  # the estimate's 1 ms low-pass at 1 ms
+    low_passed = sigma[1] * np.sqrt(alpha / (2.0 - alpha))
+    assert quiet.breakaway_torque[1] == pytest.approx(6.0 * low_passed, rel=0.25)
+    assert quiet.breakaway_torque[0] == base[0]
+    # on the breakaway torque alone, the same noise breaks the hold
+    alone = _hold_on(mk3s, series, RestHoldConfig(noise_factor=0.0))
+    assert alone.events and alone.events[0].action == "released (breakaway)"
+
+
+def test_the_tare_waits_for_a_law_that_averages_its_first_readings(mk3s):
+    """An estimate 3 N·m off over its first 0.15 s (a law's start averaging), then right."""
+    series = [np.full(2, 3.0)] * 150 + [np.zeros(2)] * 850
+    waits = _hold_on(mk3s, series, start_steps=200)
+    assert waits.events == () and np.allclose(waits.tare, 0.0, atol=0.01)
+    early = _hold_on(mk3s, series)  # a tare over the first 50 ms breaks away on the rest
+    assert early.events and early.events[0].action == "released (breakaway)"

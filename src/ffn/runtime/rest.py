@@ -82,13 +82,26 @@ class RestHoldConfig:
             bound spreads the release over 2-8 periods on the 6-axis arms, and a fade costs
             fidelity (the KR 6's demo push: nrmse 0.012 at once, 0.016 over 3 ms, 0.028
             over 5 ms, 0.084 over 10 ms).
-        tare_s: the first tare [s]: over this time from the start the tare follows the
-            low-passed estimate and the arm is held whatever it reads. Chosen: 50 ms; the
-            law's estimate settles within 20 periods from its start (it starts from an
-            assumed rest), by 0.15 N·m on the MK3S's typical truth profile.
+        tare_s: the first tare [s]: over this time from the start (after the law's own
+            start averaging, ``start_steps`` periods, where it has one) the arm is held
+            whatever the estimate reads, and the tare is the low-passed estimate's mean
+            over the second half of it. Chosen: 50 ms; the law's estimate settles within 20
+            periods from its start (it starts from an assumed rest), by 0.15 N·m on the
+            MK3S's typical truth profile; a law averaging a noisy monitor's first readings
+            moves its estimate over those (a random KR 6 draw's wrist: 0.13 N·m over the
+            first 0.15 s), so the tare waits for them.
         tare_time_constant_s: while held and quiet, the tare follows the estimate with this
             time constant [s]. Chosen: 1 s, slow against a hand's push (0.02-0.3 s to its
             peak), fast against the residual's drift with temperature. None: a fixed tare.
+        noise_factor: a joint's breakaway torque is at least this many times the RMS of its
+            low-passed estimate about the tare at rest (measured over the second half of the
+            first tare, then followed with the tare's time constant while held and quiet):
+            below it the hold cannot tell a hand from the arm's own noise. Chosen: 6, which
+            Gaussian noise passes once in 5e8 samples (once in about 23 hours on 6 joints at
+            1 kHz); on a random KR 6 draw (29: monitor noise 0.86 % of gravity, 17-bit
+            encoder) the wrist's estimate passed the 2 N breakaway torque on noise alone,
+            0.25 s into a rest, and the arm, free at cd = 0, ran to its joint range
+            (docs/safety.md, "A breakaway above the noise"). 0: the breakaway torque alone.
 
     """
 
@@ -102,6 +115,7 @@ class RestHoldConfig:
     release_s: float = 0.0
     tare_s: float = 0.05
     tare_time_constant_s: float | None = 1.0
+    noise_factor: float = 6.0
 
     def __post_init__(self) -> None:
         """Refuse a setting that cannot work: signs, the hysteresis's range."""
@@ -122,6 +136,7 @@ class RestHoldConfig:
         scalar("release_s", self.release_s, nonnegative=True)
         if self.tare_time_constant_s is not None:
             scalar("tare_time_constant_s", self.tare_time_constant_s, positive=True)
+        scalar("noise_factor", self.noise_factor, nonnegative=True)
 
 
 class RestHold(LawWrapper):
@@ -163,7 +178,11 @@ class RestHold(LawWrapper):
         tare_tc = cfg.tare_time_constant_s
         self._tare_gain = 0.0 if tare_tc is None else 1.0 - math.exp(-period / tare_tc)
         self._dwell = max(1, round(cfg.dwell_s / period))
-        self._tare_steps = round(cfg.tare_s / period)
+        # the first tare starts once the law's estimate has settled from its start: a law
+        # that averages its first readings (FaithfulLaw.start_steps, where commissioning
+        # measured monitor noise: 200 periods at 1 ms) moves its estimate over them
+        self._start_steps = int(getattr(law, "start_steps", 0))
+        self._tare_steps = self._start_steps + round(cfg.tare_s / period)
         self._release_steps = round(cfg.release_s / period)
         self.reset()
 
@@ -186,6 +205,11 @@ class RestHold(LawWrapper):
         self._last: np.ndarray | None = None
         self._tare = np.zeros(self.n)
         self._dev = np.zeros(self.n)
+        self._square = np.zeros(self.n)  # mean square of the deviation at rest [(N·m)^2]
+        self._squares = 0  # samples in it during the first tare
+        self._mean = np.zeros(self.n)  # ... and the low-passed estimate's mean and square
+        self._mean_square = np.zeros(self.n)
+        self._base = np.full(self.n, np.inf)  # the breakaway torques of the force alone
         self._threshold = np.full(self.n, np.inf)
         self._quiet = 0
         self._fade = 0
@@ -203,8 +227,18 @@ class RestHold(LawWrapper):
             self._tare = np.array(tau, dtype=float)
             self._engage(t, q_now, q_now, log=False)
         elif self._k < self._tare_steps:  # the first tare: held, whatever the estimate reads
-            self._tare += self._alpha * (tau - self._tare)
+            self._tare += self._alpha * (tau - self._tare)  # the low-passed estimate
+            if 2 * (self._k - self._start_steps) >= self._tare_steps - self._start_steps:
+                # the second half of the tare proper: the estimate's mean and its noise
+                self._squares += 1
+                self._mean += (self._tare - self._mean) / self._squares
+                self._mean_square += (np.square(self._tare) - self._mean_square) / self._squares
+                self._square = np.maximum(self._mean_square - np.square(self._mean), 0.0)
+                self._set_threshold()
         else:
+            if self._k == self._tare_steps and self._squares:  # the tare: that mean
+                self._dev = self._tare - self._mean
+                self._tare = self._mean.copy()
             self._update(t, q, dq, tau)
         self._k += 1
         if self._held:
@@ -237,6 +271,8 @@ class RestHold(LawWrapper):
                 self._release(t, fast, float(speed[fast]), limit, "moving")
             elif ratio[j] < self.config.hold_fraction:
                 self._tare += self._tare_gain * (tau - self._tare)
+                self._square += self._tare_gain * (np.square(self._dev) - self._square)
+                self._set_threshold()
         elif self._at_rest(dq, ratio):
             assert self._last is not None
             self._engage(t, np.array(q, dtype=float), self._last, log=True)
@@ -268,12 +304,16 @@ class RestHold(LawWrapper):
         self._held = True
         self._quiet = 0
         self._hold = np.array(reference, dtype=float)
-        self._threshold = self.config.breakaway_n * np.maximum(
-            self._levers(q), self.config.min_lever_m
-        )
-        self.breakaway_torque = self._threshold
+        self._base = self.config.breakaway_n * np.maximum(self._levers(q), self.config.min_lever_m)
+        self._set_threshold()
         if log:
             self._events.append(Event(t, "rest hold", action="held"))
+
+    def _set_threshold(self) -> None:
+        """The breakaway torques: the force's, and at least noise_factor x the noise's RMS."""
+        noise = self.config.noise_factor * np.sqrt(self._square)
+        self._threshold = np.maximum(self._base, noise)
+        self.breakaway_torque = self._threshold
 
     def _release(self, t: float, j: int, value: float, limit: float, why: str) -> None:
         """Let go: an event with the joint, its torque [N·m] or speed [rad/s], the limit."""
