@@ -199,6 +199,7 @@ def test_tiny_run_writes_the_json_schema_and_a_table(tmp_path, capsys, monkeypat
             assert row["nrmse"] is None and row["trip_reason"]
         assert row["replay_matches_run"]  # the timed replay saw what the run saw
     assert {(r["cf"], r["cd"], r["cg"]) for r in rows} == set(PAPER_CASES)
+    assert doc["rest_hold"] is False and not any(r["rest_hold"] for r in rows)  # the law alone
     figures = doc["figures"]
     assert figures["robot"] == "kr6r900" and figures["realtime_factor"] > 0
     assert [s["law"] for s in figures["steps"]] == ["paper"]
@@ -506,3 +507,17 @@ def test_rest_hold_on_matched_runs_the_law_behind_it(mk3s_entry):
     rest = bench.Scenario("rest-short", None, 0.2, ((1.0, 0.0, 0.0),), "drift")
     row, _ = bench.run_one(bench.Task(mk3s_entry, DEFAULT_LAW, rest, 1.0, 0.0, 0.0, rest_hold=True))
     assert row.rest_hold and row.stable and row.drift_mm == 0.0
+
+
+def test_the_cli_hands_rest_hold_to_the_suite(monkeypatch, capsys):
+    seen = {}
+
+    def fake_run_suite(**kwargs):
+        seen.update(kwargs)
+        raise ParameterError("stop here")  # the CLI's own error path: exit 2, one line
+
+    monkeypatch.setattr(bench, "run_suite", fake_run_suite)
+    assert main(["bench", "--robots", "mk3s", "--rest-hold"]) == 2
+    assert seen["rest_hold"] is True
+    assert main(["bench", "--robots", "mk3s"]) == 2 and seen["rest_hold"] is False
+    assert "stop here" in capsys.readouterr().err
