@@ -203,8 +203,7 @@ class Task:
         servo_profile: the truth profile the arm runs (ffn.sim.profiles; ``"matched"``:
             the law's own model).
         draw_seed: a ``"random"`` profile's seed, else None.
-        rest_hold: run the law behind the cell's rest hold (:class:`~ffn.runtime.RestHold`,
-            its default settings), as :mod:`ffn.runtime` runs it in a cell.
+        rest_hold: run the law behind the cell's rest hold (:class:`~ffn.runtime.RestHold`).
 
     """
 
@@ -249,13 +248,11 @@ class Row:
         duration_s: simulated time asked for [s].
         peak_tip_displacement_mm: largest tip travel of the run [mm].
         ideal_peak_tip_displacement_mm: the same for eq. (6) [mm].
-        ideal_within_limits: whether eq. (6) stayed inside the joint range (None: no
-            eq. (6) twin, as in a safety row).
+        ideal_within_limits: whether eq. (6) stayed in the joint range (None: no twin).
         residual_speed_mm_s: final tip speed (settle scenarios) [mm/s].
         ideal_residual_speed_mm_s: the same for eq. (6) [mm/s].
         came_to_rest: residual speed below the rest threshold (settle scenarios).
-        replay_matches_run: whether the timed replay wrote the run's own commands (None:
-            not replayed).
+        replay_matches_run: whether the timed replay wrote the run's commands (None: none).
         trip_time_s: when the run tripped [s], or None.
         trip_reason: the rule, joint, value and limit that tripped, or "".
         cf_realised: the cf the law realised (cf, unless a bound of the law acted, as the
@@ -268,9 +265,8 @@ class Row:
         loaded_nrmse: the nrmse over the joints the push loads by at least their Coulomb
             friction (ffn.metrics.loaded_nrmse), or None.
         unloaded_joints: the joints (1-based) that eq. (6) moves but the push loads less.
-        nrmse_at_cf_realised: ``nrmse`` against eq. (6) at ``cf_realised`` instead of cf:
-            how closely the arm has the inertia the law says it gives. None where the two
-            are the same, the run tripped or eq. (6) does not move.
+        nrmse_at_cf_realised: ``nrmse`` against eq. (6) at ``cf_realised`` (None where it
+            is cf, the run tripped or eq. (6) does not move): the inertia the law gives.
         rest_hold: whether the law ran behind the cell's rest hold (ffn.runtime.RestHold).
 
     """

@@ -74,16 +74,10 @@ def run_suite(
         draws: for ``"random"``: how many draws of each run (seeds ``seed`` on); for
             ``"typical"`` and ``"harsh"``: how many noise seeds (:func:`~ffn.bench.plan.plan`).
         seed: the first draw's or noise seed (None: 0, and a named profile as it is).
-        rest_hold: run each law behind the cell's rest hold (:class:`~ffn.runtime.RestHold`,
-            its default settings): what a cell runs, where an arm at rest must stay put.
+        rest_hold: each law behind the cell's rest hold (:class:`~ffn.runtime.RestHold`).
 
     """
-    if executor is None:
-        executor = LocalExecutor((os.cpu_count() or 1) if jobs is None else jobs)
-    elif jobs is not None:
-        raise ParameterError("give run_suite jobs or an executor, not both")
-    if estimates not in ESTIMATES:
-        raise ParameterError(f"unknown estimates {estimates!r}; known: {', '.join(ESTIMATES)}")
+    executor = _executor(executor, jobs, estimates)
     tasks = plan(
         quick=quick,
         robots=robots,
@@ -114,9 +108,19 @@ def run_suite(
     wall = time.perf_counter() - start
     load_end = _load()
     load = None if load_start is None or load_end is None else (load_start, load_end)
-    return SuiteResult(
-        rows, fig, wall, executor.jobs, quick, laws_run, traces, load, estimates, rest_hold
-    )
+    out = (rows, fig, wall, executor.jobs, quick, laws_run, traces, load, estimates, rest_hold)
+    return SuiteResult(*out)
+
+
+def _executor(executor: Executor | None, jobs: int | None, estimates: str) -> Executor:
+    """The executor run_suite runs on (a local pool of ``jobs`` if None); its input checked."""
+    if estimates not in ESTIMATES:
+        raise ParameterError(f"unknown estimates {estimates!r}; known: {', '.join(ESTIMATES)}")
+    if executor is None:
+        return LocalExecutor((os.cpu_count() or 1) if jobs is None else jobs)
+    if jobs is not None:
+        raise ParameterError("give run_suite jobs or an executor, not both")
+    return executor
 
 
 def _batches(tasks: list[Task], jobs: int) -> list[tuple[Task, ...]]:
