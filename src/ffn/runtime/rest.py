@@ -98,10 +98,9 @@ class RestHoldConfig:
             first tare, then followed with the tare's time constant while held and quiet):
             below it the hold cannot tell a hand from the arm's own noise. Chosen: 6, which
             Gaussian noise passes once in 5e8 samples (once in about 23 hours on 6 joints at
-            1 kHz); on a random KR 6 draw (29: monitor noise 0.86 % of gravity, 17-bit
-            encoder) the wrist's estimate passed the 2 N breakaway torque on noise alone,
-            0.25 s into a rest, and the arm, free at cd = 0, ran to its joint range
-            (docs/safety.md, "A breakaway above the noise"). 0: the breakaway torque alone.
+            1 kHz). A guard: of the MK3S and the KR 6 on typical, harsh and random draws 29
+            and 82 it raises one breakaway torque, the KR 6's A4 on harsh (1.57 times the
+            force's; docs/safety.md, "A breakaway above the noise"). 0: the force's alone.
 
     """
 
