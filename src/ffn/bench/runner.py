@@ -96,9 +96,7 @@ def run_suite(
         )
         with ProgressBar("bench", len(tasks), enabled=progress) as bar:
             batches = executor.map(
-                run_batch,
-                _batches(tasks, executor.jobs),
-                partial(_advance, bar),
+                run_batch, _batches(tasks, executor.jobs), partial(_advance, bar)
             )
     results = [result for batch in batches for result in batch]
     rows = tuple(in_registry_order(row for row, _ in results))
@@ -108,8 +106,9 @@ def run_suite(
     wall = time.perf_counter() - start
     load_end = _load()
     load = None if load_start is None or load_end is None else (load_start, load_end)
-    out = (rows, fig, wall, executor.jobs, quick, laws_run, traces, load, estimates, rest_hold)
-    return SuiteResult(*out)
+    return SuiteResult(
+        rows, fig, wall, executor.jobs, quick, laws_run, traces, load, estimates, rest_hold
+    )
 
 
 def _executor(executor: Executor | None, jobs: int | None, estimates: str) -> Executor:

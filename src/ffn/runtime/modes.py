@@ -112,6 +112,11 @@ class LawWrapper:
         return self.law.cf_realised
 
     @property
+    def start_steps(self) -> int:
+        """The wrapped law's start averaging [periods] (0 if it has none)."""
+        return int(getattr(self.law, "start_steps", 0))
+
+    @property
     def cf(self) -> float:
         """The wrapped law's cf."""
         return float(self.law.cf)  # type: ignore[attr-defined]

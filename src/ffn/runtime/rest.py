@@ -181,7 +181,10 @@ class RestHold(LawWrapper):
         # that averages its first readings (FaithfulLaw.start_steps, where commissioning
         # measured monitor noise: 200 periods at 1 ms) moves its estimate over them
         self._start_steps = int(getattr(law, "start_steps", 0))
-        self._tare_steps = self._start_steps + round(cfg.tare_s / period)
+        tare_steps = round(cfg.tare_s / period)
+        self._tare_steps = self._start_steps + tare_steps
+        # the tare's mean and the noise are taken over the second half of the tare proper
+        self._stats_from = self._start_steps + math.ceil(tare_steps / 2)
         self._release_steps = round(cfg.release_s / period)
         self.reset()
 
@@ -227,8 +230,7 @@ class RestHold(LawWrapper):
             self._engage(t, q_now, q_now, log=False)
         elif self._k < self._tare_steps:  # the first tare: held, whatever the estimate reads
             self._tare += self._alpha * (tau - self._tare)  # the low-passed estimate
-            if 2 * (self._k - self._start_steps) >= self._tare_steps - self._start_steps:
-                # the second half of the tare proper: the estimate's mean and its noise
+            if self._k >= self._stats_from:  # the estimate's mean and its noise
                 self._squares += 1
                 self._mean += (self._tare - self._mean) / self._squares
                 self._mean_square += (np.square(self._tare) - self._mean_square) / self._squares
